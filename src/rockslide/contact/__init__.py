@@ -1,0 +1,1 @@
+"""Contact geometry, constraint Jacobians, friction and impact laws."""

@@ -1,0 +1,167 @@
+"""Profile geometry, contact points, gaps and normals (compiled kernels).
+
+A contact site pairs a profile on the body (body frame G-xy) with a profile
+on the base (base frame O-XY).  Profiles are packed as ``(kind, par[6])``:
+
+=========  ==========================  =====================================
+kind       ``par``                     point at parameter ``s``
+=========  ==========================  =====================================
+``POINT``  ``px, py``                  ``(px, py)``  (no parameter)
+``LINE``   ``px, py, tx, ty``          ``(px, py) + s (tx, ty)``, s = arc length
+``ARC``    ``cx, cy, R``               ``(cx, cy) + R (cos s, sin s)``, s = angle
+=========  ==========================  =====================================
+
+Sign conventions (MODEL.md section 2):
+
+* the normal of a ``LINE`` is its tangent turned by +90 degrees; for a body
+  line it must point into the body, for a base line out of the base;
+* a body ``ARC`` is convex (a rounded corner): its inward normal is
+  ``-(cos s, sin s)``; a base ``ARC`` is convex (a bump): its outward normal
+  is ``(cos s, sin s)``;
+* the common tangent ``t`` is the base normal ``n`` turned by -90 degrees, so
+  that ``n`` is ``t`` turned by +90 degrees; ``lam_t`` is measured along it.
+
+All functions return tuples of floats so that the hot loop allocates nothing.
+"""
+
+import math
+
+from numba import njit
+
+POINT = 0
+LINE = 1
+ARC = 2
+
+# Layout of one packed site row: [body kind, body par x6, base kind, base par x6].
+SITE_WIDTH = 14
+
+
+@njit(cache=True)
+def rotate(theta, x, y):
+    """``A(theta) (x, y)``: body-frame vector expressed in the base frame."""
+    c = math.cos(theta)
+    s = math.sin(theta)
+    return c * x - s * y, s * x + c * y
+
+
+@njit(cache=True)
+def profile_eval(kind, par, s):
+    """Point, first and second derivative of a profile at parameter ``s``."""
+    if kind == POINT:
+        return par[0], par[1], 0.0, 0.0, 0.0, 0.0
+    if kind == LINE:
+        return par[0] + s * par[2], par[1] + s * par[3], par[2], par[3], 0.0, 0.0
+    c = math.cos(s)
+    sn = math.sin(s)
+    r = par[2]
+    return par[0] + r * c, par[1] + r * sn, -r * sn, r * c, -r * c, -r * sn
+
+
+@njit(cache=True)
+def body_tangent(kind, par, s):
+    """Unit tangent of a body profile (body frame) and its two derivatives."""
+    if kind == LINE:
+        return par[2], par[3], 0.0, 0.0, 0.0, 0.0
+    # ARC: tangent turned +90 deg gives the inward normal -(cos s, sin s)
+    c = math.cos(s)
+    sn = math.sin(s)
+    return -sn, c, -c, -sn, sn, -c
+
+
+@njit(cache=True)
+def base_normal(kind, par, s):
+    """Outward unit normal of a base profile (base frame) and its derivatives."""
+    if kind == LINE:
+        return -par[3], par[2], 0.0, 0.0, 0.0, 0.0
+    c = math.cos(s)
+    sn = math.sin(s)
+    return c, sn, -sn, c, -c, -sn
+
+
+@njit(cache=True)
+def n_params(site):
+    """Number of contact parameters of a site: 1 (body POINT) or 2."""
+    return 1 if int(site[0]) == POINT else 2
+
+
+@njit(cache=True)
+def has_tangency(site):
+    """The tangency row exists only where both profiles are smooth curves."""
+    return int(site[0]) != POINT and int(site[7]) != POINT
+
+
+@njit(cache=True)
+def closest_contact(site, X, Y, theta):
+    """Gap and contact parameters of a site for body pose ``(X, Y, theta)``.
+
+    Returns ``(gap, s1, s2, nx, ny)``: the signed distance between the two
+    profiles along the base's outward normal ``n`` (positive when apart), the
+    parameters of the nearest points on the body (s1) and on the base (s2).
+    Profiles are convex, so the nearest points are found in closed form.
+    """
+    bk = int(site[0])
+    bp = site[1:7]
+    rk = int(site[7])
+    rp = site[8:14]
+    if bk == POINT:
+        px, py = rotate(theta, bp[0], bp[1])
+        px += X
+        py += Y
+        if rk == LINE:
+            nx, ny = -rp[3], rp[2]
+            dx = px - rp[0]
+            dy = py - rp[1]
+            return dx * nx + dy * ny, 0.0, dx * rp[2] + dy * rp[3], nx, ny
+        dx = px - rp[0]
+        dy = py - rp[1]
+        d = math.hypot(dx, dy)
+        return d - rp[2], 0.0, math.atan2(dy, dx), dx / d, dy / d
+    if bk == LINE:
+        # body line on base arc: the nearest arc point is where the arc's
+        # outward normal equals the line's inward normal
+        tx, ty = rotate(theta, bp[2], bp[3])
+        nx, ny = -ty, tx
+        px, py = rotate(theta, bp[0], bp[1])
+        px += X
+        py += Y
+        bx = rp[0] + rp[2] * nx
+        by = rp[1] + rp[2] * ny
+        gap = (px - bx) * nx + (py - by) * ny
+        s1 = (bx - px) * tx + (by - py) * ty
+        return gap, s1, math.atan2(ny, nx), nx, ny
+    # body arc (rounded corner) of radius R centred at cw
+    cx, cy = rotate(theta, bp[0], bp[1])
+    cx += X
+    cy += Y
+    R = bp[2]
+    if rk == LINE:
+        nx, ny = -rp[3], rp[2]
+        dx = cx - rp[0]
+        dy = cy - rp[1]
+        gap = dx * nx + dy * ny - R
+        # body point = cw - R n; in the body frame its direction is -A^T n
+        ux, uy = rotate(-theta, -nx, -ny)
+        s2 = (cx - R * nx - rp[0]) * rp[2] + (cy - R * ny - rp[1]) * rp[3]
+        return gap, math.atan2(uy, ux), s2, nx, ny
+    dx = cx - rp[0]
+    dy = cy - rp[1]
+    d = math.hypot(dx, dy)
+    nx = dx / d
+    ny = dy / d
+    ux, uy = rotate(-theta, -nx, -ny)
+    return d - R - rp[2], math.atan2(uy, ux), math.atan2(ny, nx), nx, ny
+
+
+@njit(cache=True)
+def body_point(site, X, Y, theta, s1):
+    """Body contact point ``r^w = r_G + A (rho' + u^w(s1))`` and ``A u``."""
+    ux, uy, _, _, _, _ = profile_eval(int(site[0]), site[1:7], s1)
+    ax, ay = rotate(theta, ux, uy)
+    return X + ax, Y + ay, ax, ay
+
+
+@njit(cache=True)
+def material_velocity(site, X, Y, theta, s1, Xd, Yd, thetad):
+    """Velocity of the body's material point at the contact, ``Jc q'``."""
+    _, _, ax, ay = body_point(site, X, Y, theta, s1)
+    return Xd - thetad * ay, Yd + thetad * ax

@@ -1,0 +1,1 @@
+"""The augmented system of the body on its base (compiled kernels)."""

@@ -1,0 +1,60 @@
+"""The solver protocol: an explicit Runge-Kutta tableau and its settings.
+
+A solver is a small frozen object: its class holds the tableau, its fields
+the settings.  The stepping loop is shared
+(:func:`rockslide.integrate.kernel.advance`), so a new explicit method is a
+new file with a tableau.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+class ExplicitRK:
+    """Explicit Runge-Kutta method given by its tableau.
+
+    Class attributes: ``A, b, c`` (Butcher tableau), ``e`` (error weights
+    ``b - b_hat``, zeros for a fixed-step method), ``Pd`` (dense output:
+    ``y(t0 + x h) = y0 + h sum_i K_i sum_j Pd[i, j] x^(j+1)``) and
+    ``error_order`` (order of the embedded estimate).
+    """
+
+    name = "explicit-rk"
+    A: np.ndarray
+    b: np.ndarray
+    c: np.ndarray
+    e: np.ndarray
+    Pd: np.ndarray
+    error_order = 0
+    #: event functions are sampled at this many interior points of a step
+    n_sub = 4
+
+    adaptive = False
+    rtol = 0.0
+    atol = 0.0
+    dt = 0.0
+    max_step = math.inf
+
+    def tableau(self):
+        return self.A, self.b, self.c, self.e, self.Pd
+
+    def control(self, excitation_step: float) -> np.ndarray:
+        """The ``ctl`` array of the kernel for an excitation's step bound."""
+        max_step = min(self.max_step, excitation_step) if self.adaptive else math.inf
+        return np.array(
+            [
+                1.0 if self.adaptive else 0.0,
+                self.rtol,
+                self.atol,
+                max_step,
+                1e-14,
+                float(self.n_sub),
+                float(self.error_order),
+            ]
+        )
+
+    def first_step(self) -> float:
+        return self.dt if not self.adaptive else 1e-4

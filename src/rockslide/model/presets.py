@@ -1,0 +1,87 @@
+"""Named models: ``nozaki2009`` (Table 1 of the paper) and ``housner-block``."""
+
+from __future__ import annotations
+
+import math
+
+from ..errors import ParameterError, check_positive
+from .body import Body, Model, Site
+from .profiles import Arc, Line, Point
+
+# keyword options any preset accepts besides its geometric parameters
+_COMMON = ("impact", "pivot", "moment", "mu", "mu0", "g")
+
+
+def nozaki2009(
+    slide=True, M=18e3, I=1.7e4, x0=0.7, y0=1.2, phi=0.5, r=1.3e-2, mu=0.3, mu0=0.7, g=9.81,
+    R=1.4, impact="ratio:1.0", pivot="bilateral", moment="exact",
+):  # fmt: skip
+    """The paper's body: inclined lines at A and B resting on arcs of radius r.
+
+    Site A: body line through ``(+x0, -y0)``, tangent ``(cos phi, sin phi)``;
+    site B: through ``(-x0, -y0)``, tangent ``(cos phi, -sin phi)``.  Each
+    base arc is centred at ``rho' - r n'`` so that it touches the line at P0.
+    Base frame: G at rest at ``(0, y0)``.
+    """
+    for name, v in (("x0", x0), ("y0", y0), ("r", r)):
+        check_positive(name, v)
+    if not (math.isfinite(phi) and 0.0 <= phi < math.pi / 2):
+        raise ParameterError("phi", phi, "an angle in [0, pi/2) rad")
+    sites = []
+    for name, sx, tx, ty in (("A", 1.0, math.cos(phi), math.sin(phi)), ("B", -1.0, math.cos(phi), -math.sin(phi))):
+        body_line = Line(sx * x0, -y0, tx, ty)
+        nx, ny = body_line.normal  # inward normal
+        # base frame: P0 at (sx x0, 0); the arc centre is r below P0 along -n'
+        base = Arc(sx * x0 - r * nx, 0.0 - r * ny, r)
+        sites.append(Site(name, body_line, base))
+    return Model(
+        Body(M, I), tuple(sites), rest=(0.0, y0), mu=mu, mu0=mu0, g=g, impact=impact, pivot=pivot,
+        slide=slide, moment=moment, R=R, name="nozaki2009",
+        params={"x0": x0, "y0": y0, "phi": phi, "r": r, "R": R},
+    )  # fmt: skip
+
+
+def housner_block(
+    slide=True, b=0.7, h=1.2, M=18e3, I=None, mu=1.0, mu0=1.0, g=9.81, impact="housner", pivot="free-flight",
+    moment="exact",
+):  # fmt: skip
+    """Uniform rectangular block, half-width ``b``, half-height ``h``, on flat ground.
+
+    ``I = M (b^2 + h^2) / 3`` unless given.  Base frame: ground ``Y = 0``,
+    G at rest at ``(0, h)``.
+    """
+    check_positive("b", b)
+    check_positive("h", h)
+    check_positive("M", M)
+    if I is None:
+        I = M * (b * b + h * h) / 3.0
+    ground = Line(0.0, 0.0, 1.0, 0.0)
+    sites = (Site("A", Point(b, -h), ground), Site("B", Point(-b, -h), ground))
+    return Model(
+        Body(M, I), sites, rest=(0.0, h), mu=mu, mu0=mu0, g=g, impact=impact, pivot=pivot, slide=slide,
+        moment=moment, R=math.hypot(b, h), name="housner-block", params={"b": b, "h": h},
+    )  # fmt: skip
+
+
+PRESETS = {"nozaki2009": nozaki2009, "housner-block": housner_block}
+
+
+def preset(name: str, slide: bool = True, **overrides) -> Model:
+    """A named model; keyword overrides change any of its parameters."""
+    if name not in PRESETS:
+        raise ParameterError("preset", name, "one of " + ", ".join(PRESETS))
+    import inspect
+
+    allowed = [p for p in inspect.signature(PRESETS[name]).parameters if p != "slide"]
+    for key in overrides:
+        if key not in allowed:
+            raise ParameterError("parameter", key, f"a parameter of {name}: " + ", ".join(allowed))
+    return PRESETS[name](slide=slide, **overrides)
+
+
+def preset_parameters(name: str) -> list[str]:
+    import inspect
+
+    if name not in PRESETS:
+        raise ParameterError("preset", name, "one of " + ", ".join(PRESETS))
+    return [p for p in inspect.signature(PRESETS[name]).parameters if p != "slide"]
