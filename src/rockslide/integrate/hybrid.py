@@ -192,6 +192,7 @@ class _Run:
         K = np.empty((len(self.b), NY))
         G2 = np.empty((2, NEV))
         tsub = np.empty(4)
+        cross = np.zeros(NEV, dtype=np.bool_)
         same_time = 0
         last_switch = -1.0
         self.save(t, y, mode, pivot, sigma)
@@ -209,7 +210,7 @@ class _Run:
                     self.P, self.S, self.ekind, self.epar, self.etab,
                     self.A, self.b, self.c, self.e, self.Pd, self.ctl,
                     self.buf, self.n_buf, self.save_dt, last_save, self.stats,
-                    y0, K, G2, tsub,
+                    y0, K, G2, tsub, cross,
                 )  # fmt: skip
                 if code == kn.REACHED_END:
                     break
@@ -222,11 +223,10 @@ class _Run:
                     break
                 # EVENT: roots of the crossing events in the bracket
                 t0s, hs = tsub[2], tsub[3]
-                mask = np.zeros(NEV, dtype=np.bool_)
+                mask = cross.copy()
                 roots = np.full(NEV, np.inf)
                 for k in range(NEV):
-                    if armed[k] and G2[0, k] < 0.0 <= G2[1, k]:
-                        mask[k] = True
+                    if mask[k]:
                         roots[k] = kn.locate(
                             k, tsub[0], tsub[1], G2[0, k], G2[1, k], t0s, hs, y0, K, self.Pd,
                             mode, pivot, sigma, self.P, self.S, self.ekind, self.epar, self.etab,
@@ -254,10 +254,27 @@ class _Run:
             self.save(t_e, y, mode, pivot, sigma)
             last_save = t_e
             if self.solver.adaptive:
-                h = max(h, 1e-8)
+                h = self.restart_step(mode, pivot, sigma, y, t_e)
         self.save(t, y, mode, pivot, sigma) if status != "completed" else None
         self.flush()
         return status, message, t
+
+    def restart_step(self, mode, pivot, sigma, y, t):
+        """First step after a switch, short enough to see the next one.
+
+        After an impact the released site comes down again within about
+        ``2 |theta'| / |theta''|``: the first step takes a quarter of it, so
+        that the sign test sees the gap open before it closes.
+        """
+        h = self.solver.first_step()
+        if mode in (STICK, SLIP):
+            aX, aY = self.acc(t)
+            yd = np.empty(NY)
+            accelerations(mode, self.S[pivot], sigma, y, aX, aY, self.P, yd)
+            w, a = abs(y[NQ + 2]), abs(yd[NQ + 2])
+            if w > 0.0 and a > 0.0:
+                h = min(h, max(0.25 * w / a, 1e-12))
+        return h
 
     def immediate(self, mode, g0):
         """An event whose condition already holds when a mode starts."""

@@ -210,7 +210,7 @@ def advance(
     P, S, ekind, epar, etab,
     A, b, c, e, Pd, ctl,
     buf, n_buf, save_dt, last_save, stats,
-    y0_out, K_out, G_out, tsub_out,
+    y0_out, K_out, G_out, tsub_out, mask_out,
 ):  # fmt: skip
     """Step ``mode`` from ``(t, y)`` towards ``t_end``.
 
@@ -220,7 +220,7 @@ def advance(
     ``save_dt`` (``save_dt < 0``: none).  Returns ``(code, t, h, n_buf,
     last_save, j)``; with ``code == EVENT`` the step from ``y0_out`` with
     stages ``K_out`` holds a crossing in its sub-interval ``j`` (samples
-    ``tsub_out``, event values ``G_out``).  ``y`` and ``armed`` are updated.
+    ``tsub_out``, event values ``G_out``, crossing events ``mask_out``).  ``y`` and ``armed`` are updated.
     """
     adaptive = ctl[0] > 0.5
     rtol = ctl[1]
@@ -326,6 +326,7 @@ def advance(
                 for m in range(NY):
                     K_out[i, m] = K[i, m]
             for k in range(NEV):
+                mask_out[k] = mask[k]
                 G_out[0, k] = G[jc, k]
                 G_out[1, k] = G[jc + 1, k]
             tsub_out[0] = t + h * jc / (n_sub + 1.0)
