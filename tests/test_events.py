@@ -1,0 +1,76 @@
+"""The pure pieces of event location."""
+
+import math
+
+import numpy as np
+import pytest
+from numba import njit
+
+from rockslide.integrate.events import bracketed_root, crossed, first_crossing, first_event
+
+
+@njit(cache=True)
+def _poly(t, args):
+    # two roots inside (0, 1): at a and b
+    a, b = args
+    return -(t - a) * (t - b)
+
+
+def test_sign_test_needs_a_strictly_negative_start():
+    assert crossed(-1.0, 0.0)
+    assert crossed(-1.0, 2.0)
+    assert not crossed(0.0, 1.0)  # a root on the previous step end is not reported again
+    assert not crossed(1.0, -1.0)  # downward crossings are not events
+
+
+def test_bracketed_root_precision():
+    r = bracketed_root(_poly, (0.3, 5.0), 0.0, 1.0, _poly(0.0, (0.3, 5.0)), _poly(1.0, (0.3, 5.0)), 1e-13)
+    assert r == pytest.approx(0.3, abs=1e-12)
+    assert _poly(r, (0.3, 5.0)) >= 0.0  # on the event side
+
+
+def test_root_exactly_on_step_end_is_the_step_end():
+    args = (1.0, 5.0)
+    r = bracketed_root(_poly, args, 0.0, 1.0, _poly(0.0, args), _poly(1.0, args), 1e-13)
+    assert r == 1.0
+
+
+@njit(cache=True)
+def _wave(t, args):
+    # upward crossings at t1 and t1 + 0.5 within the one step [0, 1]
+    return math.sin(4.0 * math.pi * (t - args[0]))
+
+
+def _samples(ta, tb, args, n=6):
+    ts = np.linspace(ta, tb, n)
+    return ts, np.array([[_wave(t, args)] for t in ts])
+
+
+def test_double_crossing_within_one_step_both_found():
+    args = (0.2,)
+    found = []
+    ta, armed = 0.0, np.array([_wave(0.0, args) < 0.0])
+    for _ in range(2):
+        ts, G = _samples(ta, 1.0, args, n=7)
+        j, mask = first_crossing(G, armed)
+        assert j >= 0 and mask[0]
+        root = bracketed_root(_wave, args, ts[j], ts[j + 1], G[j, 0], G[j + 1, 0], 1e-13)
+        found.append(root)
+        # the loop restarts at the root of a non-terminal event, disarmed
+        ta, armed = root, np.array([False])
+    assert found == [pytest.approx(0.2, abs=1e-12), pytest.approx(0.7, abs=1e-12)]
+    # both ends of the step are on the same side: an end-point test alone misses both
+    assert (_wave(0.0, args) < 0) == (_wave(1.0, args) < 0)
+
+
+def test_first_crossing_arms_events_inside_the_step():
+    G = np.array([[0.0, -1.0], [-0.5, -1.0], [0.2, -1.0]])
+    j, mask = first_crossing(G, np.array([False, True]))
+    assert j == 1 and mask.tolist() == [True, False]
+
+
+def test_first_event_picks_the_earliest_root():
+    roots = np.array([0.5, 0.2, math.inf, 0.1])
+    mask = np.array([True, True, False, False])
+    assert first_event(roots, mask) == 1
+    assert first_event(roots, np.zeros(4, dtype=bool)) == -1
