@@ -6,6 +6,7 @@ from .contact.impact import Housner, ImpactLaw, Ratio
 from .errors import ParameterError
 from .excitation import Callable, Excitation, Record, Sine
 from .integrate import RK4, Dopri5, Event, ExplicitRK, Result, simulate
+from .dynamics.system import AugmentedSystem, augmented_system
 from .model import Arc, Body, Line, Model, Point, Site, preset, preset_parameters
 
 try:
@@ -14,7 +15,7 @@ except PackageNotFoundError:  # running from a source tree
     __version__ = "0.0.0"
 
 __all__ = [
-    "Arc", "Body", "Callable", "Dopri5", "Event", "Excitation", "ExplicitRK", "Housner", "ImpactLaw",
+    "Arc", "AugmentedSystem", "Body", "Callable", "Dopri5", "Event", "Excitation", "ExplicitRK", "Housner", "ImpactLaw",
     "Line", "Model", "ParameterError", "Point", "RK4", "Ratio", "Record", "Result", "Site", "Sine",
-    "__version__", "preset", "preset_parameters", "simulate",
+    "__version__", "augmented_system", "preset", "preset_parameters", "simulate",
 ]  # fmt: skip

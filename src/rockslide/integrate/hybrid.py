@@ -306,6 +306,8 @@ class _Run:
             y[3:5] = 0.0
             y[NQ + 3 : NQ + 5] = 0.0
             return FLIGHT, pivot, 0.0, y
+        if k in (EV_UPLIFT0, EV_UPLIFT0 + 1) and self.acc(t)[1] + self.model.g <= 1e-12 * self.model.g:
+            k = EV_SEAT_LIFT  # the moments vanish with the vertical load: the body leaves the base
         if k in (EV_UPLIFT0, EV_UPLIFT0 + 1):
             j = k - EV_UPLIFT0
             self.events.append(Event(t, "uplift", self.site_name(j)))

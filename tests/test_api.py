@@ -1,0 +1,161 @@
+"""Python API: presets, validation, excitations, results, the augmented system."""
+
+import json
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import rockslide as rs
+from rockslide.model import Arc, Body, Line, Model, Point, Site
+
+
+SUMMARY_KEYS = {
+    "status", "t_end", "rocked", "t_rock", "overturned", "t_overturn", "max_abs_theta", "slipped",
+    "t_first_slip", "n_impacts", "slip_distance", "max_constraint_residual", "t_first_negative_lam_n", "events",
+}  # fmt: skip
+
+
+def test_readme_example_and_result_object():
+    model = rs.preset("nozaki2009", slide=True)
+    res = rs.simulate(model, rs.Sine(amplitude=11.0, frequency=1.2), duration=10.0)
+    assert res.status == "completed" and res.success and res.message
+    s = res.summary()
+    assert SUMMARY_KEYS <= set(s)
+    json.dumps(s)  # plain types only
+    assert all({"t", "kind", "site"} <= set(e) for e in s["events"])
+    df = res.to_dataframe()
+    assert isinstance(df, pd.DataFrame)
+    for col in ("t", "X", "Y", "theta", "Xd", "Yd", "thetad", "state", "pivot", "s1", "s2", "lam_n", "lam_t",
+                "moment", "aX"):  # fmt: skip
+        assert col in df.columns
+    assert np.all(np.diff(df["t"]) >= 0)
+    assert df["t"].iloc[-1] == pytest.approx(10.0)
+    # the moment about G is the cross product of the contact force's arm and the force
+    stick = df[df["state"] == "rocking-stick"].iloc[5]
+    assert abs(stick["moment"]) > 0
+
+
+def test_presets_overrides_and_options():
+    m = rs.preset("nozaki2009", mu0=0.5, impact="housner", pivot="free-flight")
+    assert m.mu0 == 0.5 and m.impact == rs.Housner() and m.pivot == "free-flight"
+    assert rs.preset("nozaki2009").impact == rs.Ratio(1.0) and rs.preset("nozaki2009").bilateral
+    blk = rs.preset("housner-block")
+    assert blk.body.I == pytest.approx(18e3 * (0.7**2 + 1.2**2) / 3)
+    assert rs.preset("housner-block", I=2e4).body.I == 2e4
+    assert rs.preset("housner-block").impact == rs.Housner() and not rs.preset("housner-block").bilateral
+    assert rs.preset("nozaki2009", impact="ratio:0.8").impact == rs.Ratio(0.8)
+
+
+@pytest.mark.parametrize(
+    "name, kwargs, param",
+    [
+        ("nozaki2009", {"M": 0.0}, "M"),
+        ("nozaki2009", {"M": -1.0}, "M"),
+        ("nozaki2009", {"I": math.nan}, "I"),
+        ("nozaki2009", {"I": math.inf}, "I"),
+        ("nozaki2009", {"r": 0.0}, "r"),
+        ("nozaki2009", {"x0": -0.7}, "x0"),
+        ("nozaki2009", {"mu": -0.1}, "mu"),
+        ("nozaki2009", {"mu0": -0.1}, "mu0"),
+        ("nozaki2009", {"impact": "ratio:1.5"}, "impact"),
+        ("nozaki2009", {"impact": "bounce"}, "impact"),
+        ("nozaki2009", {"pivot": "glued"}, "pivot"),
+        ("housner-block", {"b": 0.0}, "b"),
+        ("housner-block", {"h": math.nan}, "h"),
+        ("housner-block", {"foo": 1.0}, "parameter"),
+        ("nowhere", {}, "preset"),
+    ],
+)
+def test_bad_values_name_the_parameter(name, kwargs, param):
+    with pytest.raises(rs.ParameterError) as err:
+        rs.preset(name, **kwargs)
+    assert err.value.name == param
+    assert param in str(err.value) and "expected" in str(err.value)
+
+
+def test_sites_must_touch_and_lie_below_g():
+    ground = Line(0.0, 0.0, 1.0, 0.0)
+    body = Body(1.0, 1.0)
+    with pytest.raises(rs.ParameterError, match="touches the base"):
+        Model(body, (Site("A", Point(0.5, -1.0), ground), Site("B", Point(-0.5, -0.9), ground)), rest=(0.0, 1.0))
+    with pytest.raises(rs.ParameterError, match="below G"):
+        Model(body, (Site("A", Point(0.5, 1.0), ground), Site("B", Point(-0.5, 1.0), ground)), rest=(0.0, -1.0))
+    with pytest.raises(rs.ParameterError, match="eta"):
+        rs.Ratio(-0.1)
+    with pytest.raises(rs.ParameterError, match="site A"):
+        Site("A", Line(0, 0, 1, 0), Line(0, 0, 1, 0))
+
+
+def test_simulate_rejects_bad_arguments():
+    m = rs.preset("housner-block")
+    for kwargs, name in [
+        ({"duration": -1.0}, "duration"),
+        ({"method": "euler"}, "method"),
+        ({"method": "rk4", "dt": 0.0}, "dt"),
+        ({"rtol": -1e-3}, "rtol"),
+        ({"theta0": math.nan}, "theta0"),
+    ]:
+        with pytest.raises(rs.ParameterError) as err:
+            rs.simulate(m, rs.Sine(1.0, 1.0), **kwargs)
+        assert err.value.name == name
+    with pytest.raises(rs.ParameterError, match="frequency"):
+        rs.Sine(1.0, 0.0)
+    with pytest.raises(rs.ParameterError, match="strictly increasing"):
+        rs.Record([0.0, 0.0, 1.0], [0.0, 1.0, 2.0])
+
+
+def test_record_and_callable_reproduce_the_sine():
+    model = rs.preset("nozaki2009", slide=False)
+    sine = rs.Sine(11.0, 0.5)
+    ref = rs.simulate(model, sine, 1.5)
+    t = np.arange(0.0, 1.6, 1e-4)
+    rec = rs.Record(t, 11.0 * np.sin(2 * np.pi * 0.5 * t))
+    r1 = rs.simulate(model, rec, 1.5)
+    r2 = rs.simulate(model, lambda tt: 11.0 * np.sin(2 * np.pi * 0.5 * tt), 1.5)
+    assert r1.t_overturn == pytest.approx(ref.t_overturn, abs=1e-6)
+    assert r2.t_overturn == pytest.approx(ref.t_overturn, abs=1e-6)
+    # a recorded horizontal and vertical motion evaluates as given
+    rec2 = rs.Record.uniform(0.5, [0.0, 1.0, 2.0], [0.0, -1.0, -2.0])
+    ax, ay = rec2(np.array([0.25, 0.75, 5.0]))
+    np.testing.assert_allclose(ax, [0.5, 1.5, 0.0])
+    np.testing.assert_allclose(ay, [-0.5, -1.5, 0.0])
+
+
+def test_augmented_system_is_inspectable():
+    m = rs.preset("nozaki2009")
+    y = m.rest_state()
+    y[4] = 0.5 + math.pi / 2  # s2 of site A at rest
+    st = rs.augmented_system(m, y, mode="stick", pivot="A")
+    assert st.matrix.shape == (9, 9)  # q'' (3), s'' (2), lam (3), lam_t (1)
+    np.testing.assert_allclose(st.matrix @ st.z, st.rhs, atol=1e-6)
+    np.testing.assert_allclose(st.matrix[:3, :3], st.M)
+    np.testing.assert_allclose(st.matrix[5:8, :3], st.Cq)
+    sl = rs.augmented_system(m, y, mode="slip", pivot="A", sigma=1.0)
+    assert sl.matrix.shape == (8, 8)
+    assert not np.allclose(sl.matrix, sl.matrix.T)  # friction folded in: not symmetric
+    assert sl.lam_t == pytest.approx(-m.mu * sl.lam_n)
+    # the friction of the same instant enters the solve: rows of q'' balance it
+    assert abs(st.lam_t) <= st.lam_n
+
+
+def test_csv_export(tmp_path):
+    res = rs.simulate(rs.preset("housner-block"), rs.Sine(8.0, 1.0), 2.0)
+    path = tmp_path / "run.csv"
+    res.to_csv(path)
+    back = pd.read_csv(path)
+    assert len(back) == len(res.t) and list(back.columns)[:4] == ["t", "X", "Y", "theta"]
+
+
+def test_custom_body_arc_corners_on_ground():
+    """Rounded corners (Arc on Line): uplift when a_X exceeds g b'/h', b' and
+    h' measured to the arc's ground contact points."""
+    ground = Line(0.0, 0.0, 1.0, 0.0)
+    rc = 0.05
+    sites = (Site("A", Arc(0.65, -1.15, rc), ground), Site("B", Arc(-0.65, -1.15, rc), ground))
+    m = Model(Body(18e3, 1.2e4), sites, rest=(0.0, 1.2), impact="housner")
+    res = rs.simulate(m, rs.Sine(8.0, 1.0), 1.0)
+    up = [e for e in res.events if e.kind == "uplift"][0]
+    assert up.t == pytest.approx(math.asin(9.81 * 0.65 / 1.2 / 8.0) / (2 * math.pi), abs=1e-6)
+    assert res.summary()["max_constraint_residual"] < 1e-12

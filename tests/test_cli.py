@@ -1,0 +1,71 @@
+"""The command line: JSON keys, files, and exit status 2 on bad input."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+from PIL import Image
+
+from rockslide.cli import main
+
+KEYS = {
+    "status", "t_end", "rocked", "t_rock", "overturned", "t_overturn", "max_abs_theta", "slipped",
+    "t_first_slip", "n_impacts", "slip_distance", "max_constraint_residual", "t_first_negative_lam_n", "events",
+}  # fmt: skip
+
+
+def test_json_summary(capsys):
+    assert main(["simulate", "--model", "no-slide", "--amplitude", "11", "--frequency", "0.5", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert KEYS <= set(out)
+    assert out["status"] == "overturned" and 0.85 < out["t_overturn"] < 1.15
+
+
+def test_files_and_human_summary(tmp_path, capsys):
+    csv, png = tmp_path / "run.csv", tmp_path / "run.png"
+    code = main(["simulate", "--preset", "housner-block", "--amplitude", "8", "--frequency", "1", "--duration", "3",
+                 "--out", str(csv), "--plot", str(png), "--set", "mu0=0.9"])  # fmt: skip
+    assert code == 0
+    assert "status" in capsys.readouterr().out
+    assert csv.stat().st_size > 1000
+    with Image.open(png) as im:
+        assert im.size == (960, 960)
+
+
+def test_free_rocking_and_rk4_options(capsys):
+    assert main(["simulate", "--preset", "housner-block", "--amplitude", "0", "--theta0", "0.1", "--duration", "1",
+                 "--impact", "housner", "--pivot", "free-flight", "--json"]) == 0  # fmt: skip
+    out = json.loads(capsys.readouterr().out)
+    assert out["n_impacts"] >= 3
+    assert main(["simulate", "--model", "no-slide", "--frequency", "0.5", "--duration", "0.3", "--method", "rk4",
+                 "--dt", "1e-5", "--json"]) == 0  # fmt: skip
+    assert json.loads(capsys.readouterr().out)["status"] == "completed"
+
+
+@pytest.mark.parametrize(
+    "args, needle",
+    [
+        (["--amplitude", "abc"], "--amplitude"),
+        (["--frequency", "-1"], "frequency"),
+        (["--duration", "0"], "duration"),
+        (["--preset", "nope"], "preset"),
+        (["--model", "sticky"], "--model"),
+        (["--set", "M=-5"], "M"),
+        (["--set", "bogus=1"], "bogus"),
+        (["--set", "novalue"], "NAME=VALUE"),
+        (["--impact", "ratio:3"], "impact"),
+        (["--method", "rk4", "--rtol", "1e-6"], "--rtol"),
+        (["--dt", "1e-5"], "--dt"),
+        (["--out", "x.txt"], "--out"),
+        (["--theta0", "nan"], "--theta0"),
+    ],
+)
+def test_bad_input_exits_2_without_traceback(args, needle):
+    proc = subprocess.run(
+        [sys.executable, "-m", "rockslide.cli", "simulate", *args], capture_output=True, text=True, timeout=120
+    )
+    assert proc.returncode == 2
+    assert "Traceback" not in proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and needle in lines[0]

@@ -1,0 +1,71 @@
+"""Each kind of event, triggered in a real run."""
+
+import math
+
+import pytest
+
+import rockslide as rs
+
+G = 9.81
+
+
+def kinds(res):
+    return [(e.kind, e.site) for e in res.events]
+
+
+def drop(amplitude):
+    # the base drops: a_Y = -amplitude sin(2 pi 2 t)
+    return rs.Sine(0.0, 1.0, vertical_amplitude=amplitude, vertical_frequency=2.0, vertical_phase=math.pi)
+
+
+def test_seated_body_lifts_off_when_the_base_falls_faster_than_g_then_lands():
+    res = rs.simulate(rs.preset("housner-block"), drop(1.5 * G), 1.0)
+    t_expected = math.asin(1.0 / 1.5) / (2 * math.pi * 2.0)
+    assert res.events[0].kind == "lift-off" and res.events[0].t == pytest.approx(t_expected, abs=1e-9)
+    landing = [e for e in res.events if e.kind == "impact"]
+    assert landing and landing[0].t > res.events[0].t
+    assert res.status == "completed"
+
+
+def test_pivot_lift_off_free_flight_and_bilateral_pull():
+    exc = drop(2.0 * G)
+    free = rs.simulate(rs.preset("housner-block"), exc, 0.6, theta0=0.1)
+    assert free.events[0].kind == "lift-off" and free.events[0].site == "B"
+    assert free.summary()["t_first_negative_lam_n"] == pytest.approx(free.events[0].t)
+    bil = rs.simulate(rs.preset("housner-block", pivot="bilateral"), exc, 0.6, theta0=0.1)
+    assert bil.events[0].kind == "lam_n-negative"
+    assert bil.summary()["t_first_negative_lam_n"] == pytest.approx(free.events[0].t, abs=1e-9)
+    assert "lift-off" not in [k for k, _ in kinds(bil)]
+
+
+def test_slip_onset_and_slip_end_with_low_friction():
+    res = rs.simulate(rs.preset("housner-block", mu=0.5, mu0=0.5), rs.Sine(7.0, 1.5), 3.0)
+    k = [x for x, _ in kinds(res)]
+    assert "slip-onset" in k and "slip-end" in k
+    s = res.summary()
+    assert s["slipped"] and s["slip_distance"] > 0.0
+    # while slipping, |lam_t| = mu |lam_n| (eq. 21)
+    slip = res.series["state"] == "rocking-slip"
+    lt, ln = res.series["lam_t"][slip], res.series["lam_n"][slip]
+    assert slip.sum() > 10
+    assert max(abs(abs(lt) - 0.5 * abs(ln))) < 1e-6 * max(abs(ln))
+    # while sticking, the static cone holds
+    stick = res.series["state"] == "rocking-stick"
+    assert all(abs(res.series["lam_t"][stick]) <= 0.5 * abs(res.series["lam_n"][stick]) * (1 + 1e-9) + 1e-6)
+
+
+def test_rocking_overturn_and_impacts_logged():
+    res = rs.simulate(rs.preset("nozaki2009", slide=False), rs.Sine(11.0, 1.2), 10.0)
+    k = kinds(res)
+    assert k[0] == ("uplift", "B")
+    assert ("rocking", "B") in k and ("impact", "A") in k
+    assert k[-1][0] == "overturn" and res.status == "overturned"
+    assert res.summary()["n_impacts"] == sum(1 for x, _ in k if x == "impact")
+    assert res.t_rock < res.t_overturn
+
+
+def test_ratio_one_keeps_the_angular_velocity_through_impacts():
+    res = rs.simulate(rs.preset("nozaki2009", slide=False), rs.Sine(11.0, 1.2), 10.0)
+    for e in res.events:
+        if e.kind == "impact":
+            assert e.omega_after == pytest.approx(e.omega_before, rel=1e-12)
