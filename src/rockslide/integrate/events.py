@@ -91,9 +91,11 @@ def first_crossing(G, armed):
     return -1, mask
 
 
-@njit(cache=True)
 def bracketed_root(g, args, ta, tb, ga, gb, xtol):
     """Root of ``g(t, args)`` in ``[ta, tb]`` with ``ga < 0 <= gb`` (Brent).
+
+    Plain Python over a compiled ``g``: it runs once per located event, and
+    a compiled function taking a compiled function cannot be cached.
 
     Returns a time within ``xtol`` of the root at which ``g >= 0``, so the
     located state lies on the event side of the switch.  A root exactly at

@@ -188,8 +188,6 @@ def _event_at(t, args):
 def locate(k, ta, tb, ga, gb, t0, h, y0, K, Pd, mode, pivot, sigma, P, S, ekind, epar, etab, enabled, xtol):
     """Time of the crossing of event ``k`` bracketed in ``[ta, tb]``.
 
-    Called from Python: a compiled caller that passes ``_event_at`` along
-    could not be cached.
     """
     args = (k, t0, h, y0, K, Pd, mode, pivot, sigma, P, S, ekind, epar, etab, enabled)
     return bracketed_root(_event_at, args, ta, tb, ga, gb, xtol)
