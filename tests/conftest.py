@@ -14,13 +14,6 @@ def block():
     return rs.preset("housner-block")
 
 
-def rest_with_tilt(model, theta, s1=0.0, s2=None):
-    """A state vector for geometry tests."""
-    y = model.rest_state()
-    y[2] = theta
-    return y
-
-
 @pytest.fixture
 def rng():
     return np.random.default_rng(12345)

@@ -30,7 +30,7 @@ def test_energy_conserved_between_impacts(free_rocking):
     t = res.t
     cuts = [0.0] + [e.t for e in res.events if e.kind == "impact"][:6]
     assert len(cuts) == 7
-    for a, c in zip(cuts[:-1], cuts[1:]):
+    for a, c in zip(cuts[:-1], cuts[1:], strict=True):
         seg = (t > a) & (t < c)
         assert seg.sum() > 5
         drift = np.ptp(E[seg]) / E[seg][0]

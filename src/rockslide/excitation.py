@@ -178,7 +178,7 @@ class Callable(Excitation):
             if np.ndim(out[0]) == 0:
                 out = np.asarray(out, dtype=float)
             else:
-                out = tuple(np.asarray(v, dtype=float) for v in zip(*out))
+                out = tuple(np.asarray(v, dtype=float) for v in zip(*out, strict=True))
         if isinstance(out, tuple):
             ax, ay = (np.broadcast_to(np.asarray(v, dtype=float), t.shape) for v in out)
         else:

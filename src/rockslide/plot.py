@@ -2,9 +2,6 @@
 
 from __future__ import annotations
 
-import numpy as np
-
-
 def plot_run(result, path=None, title=None):
     """theta(t) with the excitation dotted, s1(t), lam_n and lam_t.
 
@@ -44,9 +41,3 @@ def plot_run(result, path=None, title=None):
         fig.savefig(path, dpi=120)
         plt.close(fig)
     return fig
-
-
-def finite_range(x):
-    x = np.asarray(x, dtype=float)
-    x = x[np.isfinite(x)]
-    return (float(x.min()), float(x.max())) if x.size else (0.0, 0.0)

@@ -79,9 +79,6 @@ def constraint_terms(site, q, s, qd, sd, C, Cq, Cs, gam):
     # -thd^2 A u + 2 thd s1d A J du + s1d^2 A ddu - s2d^2 ddv
     qx = -thd * thd * Aux + 2.0 * thd * s1d * (-Aduy) + s1d * s1d * Addux - s2d * s2d * ddvx
     qy = -thd * thd * Auy + 2.0 * thd * s1d * Adux + s1d * s1d * Adduy - s2d * s2d * ddvy
-    if not smooth:
-        qx = -thd * thd * Aux - s2d * s2d * ddvx
-        qy = -thd * thd * Auy - s2d * s2d * ddvy
     gam[0] = -qx
     gam[1] = -qy
     if smooth and rk != POINT:

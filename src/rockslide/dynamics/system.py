@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..contact.geometry import base_normal
-from ..contact.jacobians import constraint_terms, n_rows, rolling_terms
+from ..contact.jacobians import constraint_terms, rolling_terms
 from ..errors import ParameterError
 from .augmented import NMAX, assemble
 from .linalg import solve_small

@@ -23,7 +23,6 @@ from ..contact.geometry import closest_contact, body_point
 from ..dynamics.augmented import accelerations, slip_velocity
 from ..dynamics.state import (
     FLIGHT,
-    NQ,
     P_G,
     P_M,
     P_MU0,

@@ -15,7 +15,7 @@ import math
 import numpy as np
 
 from ..contact.friction import slip_direction, sticks
-from ..contact.geometry import base_normal, body_point, closest_contact, material_velocity
+from ..contact.geometry import body_point, closest_contact, material_velocity
 from ..dynamics.augmented import accelerations
 from ..dynamics.state import FLIGHT, NQ, NY, SEATED, SLIP, STICK
 from ..errors import ParameterError, check_finite, check_positive
@@ -255,7 +255,6 @@ class _Run:
             last_save = t_e
             if self.solver.adaptive:
                 h = self.restart_step(mode, pivot, sigma, y, t_e)
-        self.save(t, y, mode, pivot, sigma) if status != "completed" else None
         self.flush()
         return status, message, t
 

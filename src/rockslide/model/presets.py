@@ -2,15 +2,12 @@
 
 from __future__ import annotations
 
+import inspect
 import math
 
 from ..errors import ParameterError, check_positive
 from .body import Body, Model, Site
 from .profiles import Arc, Line, Point
-
-# keyword options any preset accepts besides its geometric parameters
-_COMMON = ("impact", "pivot", "moment", "mu", "mu0", "g")
-
 
 def nozaki2009(
     slide=True, M=18e3, I=1.7e4, x0=0.7, y0=1.2, phi=0.5, r=1.3e-2, mu=0.3, mu0=0.7, g=9.81,
@@ -70,9 +67,7 @@ def preset(name: str, slide: bool = True, **overrides) -> Model:
     """A named model; keyword overrides change any of its parameters."""
     if name not in PRESETS:
         raise ParameterError("preset", name, "one of " + ", ".join(PRESETS))
-    import inspect
-
-    allowed = [p for p in inspect.signature(PRESETS[name]).parameters if p != "slide"]
+    allowed = preset_parameters(name)
     for key in overrides:
         if key not in allowed:
             raise ParameterError("parameter", key, f"a parameter of {name}: " + ", ".join(allowed))
@@ -80,8 +75,7 @@ def preset(name: str, slide: bool = True, **overrides) -> Model:
 
 
 def preset_parameters(name: str) -> list[str]:
-    import inspect
-
+    """Names of the parameters a preset accepts as overrides."""
     if name not in PRESETS:
         raise ParameterError("preset", name, "one of " + ", ".join(PRESETS))
     return [p for p in inspect.signature(PRESETS[name]).parameters if p != "slide"]
