@@ -1,18 +1,12 @@
 """rockslide: planar rocking, sliding and overturning of a rigid body on a shaking base."""
 
-from importlib.metadata import PackageNotFoundError, version
-
+from ._version import __version__
 from .contact.impact import Housner, ImpactLaw, Ratio
 from .errors import ParameterError
 from .excitation import Callable, Excitation, Record, Sine
 from .integrate import RK4, Dopri5, Event, ExplicitRK, Result, simulate
 from .dynamics.system import AugmentedSystem, augmented_system
 from .model import Arc, Body, Line, Model, Point, Site, preset, preset_parameters
-
-try:
-    __version__ = version("rockslide")
-except PackageNotFoundError:  # running from a source tree
-    __version__ = "0.0.0"
 
 __all__ = [
     "Arc", "AugmentedSystem", "Body", "Callable", "Dopri5", "Event", "Excitation", "ExplicitRK", "Housner", "ImpactLaw",

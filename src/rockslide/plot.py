@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import numpy as np
+
 def plot_run(result, path=None, title=None):
     """theta(t) with the excitation dotted, s1(t), lam_n and lam_t.
 
@@ -41,3 +43,147 @@ def plot_run(result, path=None, title=None):
         fig.savefig(path, dpi=120)
         plt.close(fig)
     return fig
+
+
+DPI = 100
+CLASS_COLORS = ("#e8e8e8", "#bcd7f0", "#f4b9b2")  # rest, rocking, overturned
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _save(fig, stem):
+    """Write ``stem.png`` and ``stem.svg``; returns both paths."""
+    from pathlib import Path
+
+    plt = _plt()
+    stem = Path(stem)
+    paths = [stem.with_suffix(".png"), stem.with_suffix(".svg")]
+    for p in paths:
+        fig.savefig(p, dpi=DPI)
+    plt.close(fig)
+    return paths
+
+
+def _limits(mp, which):
+    f = [t["frequency"] for t in mp.thresholds]
+    a = [np.nan if t[f"{which}_threshold"] is None else t[f"{which}_threshold"] for t in mp.thresholds]
+    return np.array(f), np.array(a, dtype=float)
+
+
+def _map_background(ax, mp):
+    from matplotlib.colors import ListedColormap
+    from matplotlib.patches import Patch
+
+    f = np.array(mp.spec.frequencies)
+    a = np.array(mp.spec.amplitudes)
+    grid = mp.grid().astype(float).T
+    grid[grid < 0] = np.nan
+
+    def edges(x):
+        if x.size == 1:
+            return np.array([x[0] - 0.5, x[0] + 0.5])
+        mid = 0.5 * (x[1:] + x[:-1])
+        return np.concatenate([[x[0] - (mid[0] - x[0])], mid, [x[-1] + (x[-1] - mid[-1])]])
+
+    ax.pcolormesh(edges(f), edges(a), grid, cmap=ListedColormap(CLASS_COLORS), vmin=-0.5, vmax=2.5, shading="flat")
+    return [Patch(color=c, label=f"map: {n}") for c, n in zip(CLASS_COLORS, ("rest", "rocking", "overturned"), strict=True)]
+
+
+def plot_map(mp, path=None, title=None):
+    """Classification map of one sweep with its rocking and overturning limits."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(8, 5), constrained_layout=True)
+    patches = _map_background(ax, mp)
+    for which, ls in (("rocking", "-"), ("overturning", ":")):
+        f, a = _limits(mp, which)
+        ax.plot(f, a, ls=ls, color="k", lw=2, marker="o", ms=3, label=f"{which} limit")
+    ax.set_xlabel("excitation frequency f [Hz]")
+    ax.set_ylabel("acceleration amplitude A [m/s$^2$]")
+    ax.legend(handles=ax.get_lines() + patches, loc="upper left", fontsize=8)
+    ax.set_title(title or f"{mp.spec.preset}, {'slide' if mp.spec.slide else 'no slide'}")
+    if path is not None:
+        fig.savefig(path, dpi=DPI)
+        plt.close(fig)
+    return fig
+
+
+def fig4(map_noslide, map_slide, stem, title="Fig. 4: limit of rocking and overturning"):
+    """Rocking (solid) and overturning (dotted) limits, without and with slide.
+
+    Each panel shows its model's classification map behind both models'
+    limits; 1200 x 520 px.
+    """
+    plt = _plt()
+    fig, axes = plt.subplots(1, 2, figsize=(12, 5.2), sharey=True, constrained_layout=True)
+    colors = {False: "C3", True: "C0"}
+    for ax, mp, name in ((axes[0], map_noslide, "(a) without slide"), (axes[1], map_slide, "(b) with slide")):
+        patches = _map_background(ax, mp)
+        for m2, lab in ((map_noslide, "without slide"), (map_slide, "with slide")):
+            own = m2 is mp
+            for which, ls in (("rocking", "-"), ("overturning", ":")):
+                f, a = _limits(m2, which)
+                ax.plot(f, a, ls=ls, color=colors[m2.spec.slide], lw=2.2 if own else 1.0, alpha=1.0 if own else 0.6,
+                        label=f"{which}, {lab}")  # fmt: skip
+        ax.set_title(name)
+        ax.set_xlabel("excitation frequency f [Hz]")
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel("acceleration amplitude A [m/s$^2$]")
+    fig.legend(handles=axes[1].get_lines() + patches, loc="outside lower center", ncol=7, fontsize=8)
+    fig.suptitle(title)
+    return _save(fig, stem)
+
+
+def fig5(res_noslide, res_slide, stem):
+    """Moment about G of the contact force, without against with slide; 1000 x 450 px."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(10, 4.5), constrained_layout=True)
+    ax.plot(res_noslide.t, res_noslide.moment / 1e3, color="C3", lw=1.3, label="without slide (constraint force)")
+    ax.plot(res_slide.t, res_slide.moment / 1e3, color="C0", lw=1.3, label="with slide (friction)")
+    ax.set_xlabel("time t [s]")
+    ax.set_ylabel("moment about G [kN m]")
+    ax.set_title("Fig. 5: rotational moment around the centre of mass, A = 11 m/s$^2$, f = 1.2 Hz")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    return _save(fig, stem)
+
+
+def fig_theta(runs: dict, stem, title):
+    """theta(t) of the named runs with the excitation dotted; 1000 x 450 px."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(10, 4.5), constrained_layout=True)
+    for i, (name, r) in enumerate(runs.items()):
+        end = f", overturns at {r.t_overturn:.2f} s" if r.t_overturn else ""
+        ax.plot(r.t, r.theta, color=f"C{i}", lw=1.5, label=f"theta, {name}{end}")
+    ax.set_xlabel("time t [s]")
+    ax.set_ylabel("angular displacement theta [rad]")
+    ax.grid(alpha=0.3)
+    ax2 = ax.twinx()
+    r = next(iter(runs.values()))
+    t = np.linspace(0.0, 10.0 if r.status != "overturned" else r.t_end, 2000)
+    ax2.plot(t, r.excitation(t)[0], color="0.3", ls=":", lw=1.2, label="excitation a_X")
+    ax2.set_ylabel("base acceleration a_X [m/s$^2$]")
+    lines = ax.get_lines() + ax2.get_lines()
+    ax.legend(lines, [ln.get_label() for ln in lines], loc="upper left", fontsize=8)
+    ax.set_title(title)
+    return _save(fig, stem)
+
+
+def fig_s1(runs: dict, stem, title):
+    """Transfer of the contact point s1(t) of the named runs; 1000 x 450 px."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(10, 4.5), constrained_layout=True)
+    for i, (name, r) in enumerate(runs.items()):
+        ax.plot(r.t, r.s1 * 1e3, color=f"C{i}", lw=1.3, label=f"s1, {name}")
+    ax.set_xlabel("time t [s]")
+    ax.set_ylabel("contact point on the body s1 [mm]")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title(title)
+    return _save(fig, stem)

@@ -1,0 +1,223 @@
+"""The paper's numerical study as one job, and resumable map sweeps.
+
+This is the application layer: it ties the core (``sweep``, ``simulate``)
+to the results store, progress display and figures.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .errors import ParameterError
+from .excitation import Sine
+from .integrate import simulate
+from .io import RunStore, make_progress
+from .model import preset
+from .sweep import SweepSpec, axis, frequency_amplitude_map, key, make_executor
+
+#: the unstated modelling choices compared in Fig. 4
+VARIANTS = {
+    "preset": {},
+    "housner": {"impact": "housner"},
+    "free-flight": {"pivot": "free-flight"},
+}
+
+
+def run_map(spec: SweepSpec, out=None, scheduler=None, workers=None, overwrite=False, progress=None, label="map"):
+    """Run a map, appending each finished run to ``out`` and resuming from it."""
+    progress = progress or make_progress(quiet=True)
+    store = RunStore(out, spec.inputs(), overwrite=overwrite) if out is not None else None
+    cache = {key(r["frequency"], r["amplitude"]): r for r in store.load()} if store else {}
+    executor = make_executor(scheduler, workers)
+
+    def on_result(row):
+        if store is not None:
+            store.append(row)
+        progress.advance()
+
+    progress.start(label)
+    try:
+        return frequency_amplitude_map(spec, executor, cache, on_result, progress.add_total)
+    finally:
+        progress.stop()
+        executor.close()
+        if store is not None:
+            store.close()
+
+
+def study_specs(quick: bool):
+    """Sweep specifications of the study: (variant, model) -> SweepSpec."""
+    if quick:
+        freqs, amps, tol = axis(0.1, 1.5, 0.2, "frequency"), axis(5.0, 30.0, 1.0, "amplitude"), 0.05
+    else:
+        freqs, amps, tol = axis(0.1, 1.5, 0.05, "frequency"), axis(5.0, 30.0, 0.1, "amplitude"), 0.01
+    return {
+        (variant, slide): SweepSpec("nozaki2009", slide, dict(over), freqs, amps, tol)
+        for variant, over in VARIANTS.items()
+        for slide in (False, True)
+    }
+
+
+def direct_runs():
+    """The runs of Figs. 5-10: A = 11 m/s^2 at 0.5 and 1.2 Hz, both models."""
+    return {
+        (slide, f): simulate(preset("nozaki2009", slide=slide), Sine(11.0, f), 10.0)
+        for f in (0.5, 1.2)
+        for slide in (False, True)
+    }
+
+
+def _line(ok: bool, text: str) -> str:
+    return f"- {'HOLDS' if ok else 'FAILS'}: {text}"
+
+
+def paper_checks(runs, maps, tol):
+    """One line per reported outcome of the paper (MODEL.md section 7)."""
+    lines = []
+    ns05, sl05 = runs[(False, 0.5)], runs[(True, 0.5)]
+    ns12, sl12 = runs[(False, 1.2)], runs[(True, 1.2)]
+    s = sl05.summary()
+    lines.append(_line(not s["slipped"], f"0.5 Hz, 11 m/s^2: no slide occurs even in the slide model (first slip: {s['t_first_slip']}, slip distance {s['slip_distance']:.3g} m)."))
+    for name, r in (("without", ns05), ("with", sl05)):
+        t = r.t_overturn
+        lines.append(_line(t is not None and 0.8 <= t <= 1.2, f"0.5 Hz: the body {name} slide overturns around t = 1.0 s (measured {t if t is None else round(t, 4)} s)."))
+    t = ns12.t_overturn
+    lines.append(_line(t is not None and t < 10.0, f"1.2 Hz: the body without slide overturns (at {t if t is None else round(t, 4)} s)."))
+    s12 = sl12.summary()
+    lines.append(_line(not s12["overturned"] and s12["rocked"], f"1.2 Hz: with slide the body keeps rocking for the whole 10 s (status {s12['status']}, max |theta| {s12['max_abs_theta']:.3f} rad)."))
+    tf = s12["t_first_slip"]
+    lines.append(_line(tf is not None and 0.35 <= tf <= 0.7 and s12["slip_distance"] > 0.05,
+                       f"1.2 Hz: the contact point slides markedly from about t = 0.5 s (first slip {tf if tf is None else round(tf, 4)} s, slip distance {s12['slip_distance']:.3f} m)."))  # fmt: skip
+    tt = np.linspace(0.0, 0.5, 201)
+    d = float(np.max(np.abs(np.interp(tt, ns12.t, ns12.theta) - np.interp(tt, sl12.t, sl12.theta))))
+    lines.append(_line(d < 1e-3, f"1.2 Hz: from 0 to 0.5 s the angular displacement is almost the same with and without slide (largest difference {d:.2e} rad)."))
+    t_end = ns12.t_overturn or 10.0
+    m_ns = float(np.nanmax(np.abs(ns12.moment[ns12.t <= t_end])))
+    m_sl = float(np.nanmax(np.abs(sl12.moment[sl12.t <= t_end])))
+    lines.append(_line(m_ns > m_sl, f"Fig. 5: the moment about G of the constraint force without slide exceeds that of the friction with slide (peak {m_ns / 1e3:.1f} vs {m_sl / 1e3:.1f} kN m over 0-{t_end:.2f} s)."))
+    ns, sl = maps[("preset", False)], maps[("preset", True)]
+    th_ns = {t["frequency"]: t["overturning_threshold"] for t in ns.thresholds}
+    th_sl = {t["frequency"]: t["overturning_threshold"] for t in sl.thresholds}
+    big = 1e9
+    diffs = [(f, (th_sl[f] or big) - (th_ns[f] or big)) for f in th_ns]
+    worst = min(d for _, d in diffs)
+    best_f, best = max(diffs, key=lambda x: x[1])
+    lines.append(_line(worst >= -tol and best > 1.0,
+                       f"Overturning needs a larger amplitude with slide than without: slide minus no-slide threshold is at least {worst:.3f} m/s^2 and at most {best:.2f} m/s^2 (at {best_f:g} Hz)."))  # fmt: skip
+    f_lo, f_hi = min(th_sl), max(th_sl)
+    a05 = sl.threshold(0.5) if any(abs(f - 0.5) < 1e-9 for f in th_sl) else None
+    a15 = th_sl[f_hi]
+    if a05 is not None:
+        lines.append(_line(a15 is not None and a15 > 2 * a05, f"The overturning amplitude rises steeply with frequency: with slide {a15} m/s^2 at {f_hi:g} Hz against {a05} m/s^2 at 0.5 Hz (ratio {((a15 or big) / a05):.2f} > 2)."))
+    for name, mp in (("without", ns), ("with", sl)):
+        t0 = next(t for t in mp.thresholds if abs(t["frequency"] - f_lo) < 1e-9)
+        r, o = t0["rocking_threshold"], t0["overturning_threshold"]
+        ok = r is not None and o is not None and (o - r) <= 0.05 * r
+        lines.append(_line(ok, f"At {f_lo:g} Hz ({name} slide) rocking and overturning thresholds nearly coincide ({r} and {o} m/s^2)."))
+    return lines
+
+
+def threshold_table(maps, freqs=(0.3, 0.7, 1.1, 1.3, 1.5)) -> list[str]:
+    out = ["| variant | model | f [Hz] | rocking A [m/s^2] | overturning A [m/s^2] | safe islands above it |", "|---|---|---|---|---|---|"]
+    for (variant, slide), mp in maps.items():
+        for t in mp.thresholds:
+            if any(abs(t["frequency"] - f) < 1e-9 for f in freqs):
+                isl = ", ".join(f"{a:g}-{b:g}" for a, b in t["islands"]) or "none"
+                out.append(f"| {variant} | {'slide' if slide else 'no-slide'} | {t['frequency']:g} | {t['rocking_threshold']} | {t['overturning_threshold']} | {isl} |")
+    return out
+
+
+def reproduce(out="rockslide-study", quick=False, scheduler=None, workers=None, overwrite=False, quiet=False, stream=None):
+    """Run the whole study; write figures, data and ``report.md`` to ``out``."""
+    from . import plot
+
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise ParameterError("--out", str(out), "a directory")
+    out.mkdir(parents=True, exist_ok=True)
+    data = out / ("data-quick" if quick else "data")
+    data.mkdir(exist_ok=True)
+    progress = make_progress(quiet=quiet, stream=stream)
+    timings = {}
+    t0 = time.perf_counter()
+    runs = direct_runs()
+    timings["direct runs (Figs. 5-10)"] = time.perf_counter() - t0
+    for (slide, f), r in runs.items():
+        r.to_csv(data / f"run-{'slide' if slide else 'no-slide'}-{f:g}Hz.csv")
+    maps = {}
+    specs = study_specs(quick)
+    for (variant, slide), spec in specs.items():
+        t1 = time.perf_counter()
+        name = f"{variant}-{'slide' if slide else 'no-slide'}"
+        maps[(variant, slide)] = run_map(
+            spec, data / f"map-{name}.parquet", scheduler, workers, overwrite, progress, label=f"map {name}"
+        )
+        timings[f"sweep {name}"] = time.perf_counter() - t1
+    t1 = time.perf_counter()
+    figs = []
+    for variant in VARIANTS:
+        stem = "fig4" if variant == "preset" else f"fig4-{variant}"
+        figs += plot.fig4(maps[(variant, False)], maps[(variant, True)], out / stem, title=_variant_title(variant))
+    figs += plot.fig5(runs[(False, 1.2)], runs[(True, 1.2)], out / "fig5")
+    figs += plot.fig_theta({"without slide": runs[(False, 0.5)], "with slide": runs[(True, 0.5)]}, out / "fig6", "Fig. 6: angular displacement, 0.5 Hz")
+    figs += plot.fig_s1({"without slide": runs[(False, 0.5)], "with slide": runs[(True, 0.5)]}, out / "fig7", "Fig. 7: transfer of the contact point, 0.5 Hz")
+    figs += plot.fig_theta({"without slide": runs[(False, 1.2)]}, out / "fig8", "Fig. 8: angular displacement without slide, 1.2 Hz")
+    figs += plot.fig_theta({"with slide": runs[(True, 1.2)]}, out / "fig9", "Fig. 9: angular displacement with slide, 1.2 Hz")
+    figs += plot.fig_s1({"with slide": runs[(True, 1.2)]}, out / "fig10", "Fig. 10: transfer of the contact point with slide, 1.2 Hz")
+    timings["figures"] = time.perf_counter() - t1
+    timings["total"] = time.perf_counter() - t0
+    tol = next(iter(specs.values())).tol
+    checks = paper_checks(runs, maps, tol)
+    _write_report(out / "report.md", quick, checks, maps, timings, figs, out)
+    thresholds = {f"{v}-{'slide' if s else 'no-slide'}": m.to_json() for (v, s), m in maps.items()}
+    (out / "thresholds.json").write_text(json.dumps(thresholds, indent=1))
+    return {"checks": checks, "timings": timings, "figures": [str(f) for f in figs], "maps": maps}
+
+
+def _variant_title(variant):
+    return {
+        "preset": "Fig. 4: limits of rocking and overturning (nozaki2009: ratio 1.0 impacts, bilateral pivot)",
+        "housner": "Fig. 4 with housner impacts",
+        "free-flight": "Fig. 4 with a free-flight pivot",
+    }[variant]
+
+
+def _write_report(path, quick, checks, maps, timings, figs, out):
+    from ._version import __version__
+
+    lines = [
+        "# rockslide: the paper's numerical study",
+        "",
+        f"rockslide {__version__}, {'quick (coarse grid)' if quick else 'full study'}; nozaki2009 preset, A in m/s^2, runs of 10 s.",
+        "",
+        "## The paper's reported outcomes",
+        "",
+        *checks,
+        "",
+        "## Thresholds",
+        "",
+        *threshold_table(maps),
+        "",
+        "All frequencies are in `thresholds.json`; every run is in `data*/map-*.parquet`.",
+        "",
+        "## How much the unstated choices matter",
+        "",
+        "Fig. 4 is drawn for the preset's choices (ratio 1.0 impacts, bilateral pivot) in `fig4.png`, with housner",
+        "impacts in `fig4-housner.png`, and with a free-flight pivot in `fig4-free-flight.png`.",
+        "",
+        "## Wall time",
+        "",
+        "| part | seconds |",
+        "|---|---|",
+        *[f"| {k} | {v:.1f} |" for k, v in timings.items()],
+        "",
+        "## Figures",
+        "",
+        *[f"- `{Path(f).relative_to(out)}`" for f in figs],
+        "",
+    ]
+    Path(path).write_text("\n".join(lines))

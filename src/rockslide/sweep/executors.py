@@ -1,0 +1,124 @@
+"""Where the runs of a sweep execute: one process, local cores, or Dask.
+
+An executor has one method, ``map_unordered(fn, tasks)``, yielding
+``fn(task)`` for every task as the runs complete (in any order).  Runs are
+deterministic, so every executor gives the same rows.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import os
+import sys
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+
+from ..errors import ParameterError
+
+
+class SerialExecutor:
+    """Every run in this process, one after the other."""
+
+    name = "serial"
+
+    def map_unordered(self, fn, tasks):
+        for task in tasks:
+            yield fn(task)
+
+    def close(self):
+        pass
+
+
+def _warm():
+    # compile (or load from the cache) the kernels once per worker
+    from .grid import run_point
+
+    run_point(("housner-block", True, {}, 1.0, 1.0, 0.05, "adaptive", None, None, "warm"))
+
+
+class LocalExecutor:
+    """A pool of worker processes on this machine (default: all cores)."""
+
+    name = "local"
+
+    def __init__(self, workers: int | None = None):
+        if workers is not None and (not isinstance(workers, int) or workers < 1):
+            raise ParameterError("workers", workers, "a whole number >= 1")
+        self.workers = workers or os.cpu_count() or 1
+        self._pool = None
+
+    def _ensure(self):
+        if self._pool is None:
+            # fork shares the parent's compiled kernels; elsewhere spawn loads the cache
+            method = "fork" if sys.platform.startswith("linux") else "spawn"
+            if method == "fork":
+                _warm()
+            self._pool = ProcessPoolExecutor(self.workers, mp_context=mp.get_context(method), initializer=_warm)
+        return self._pool
+
+    def map_unordered(self, fn, tasks):
+        tasks = list(tasks)
+        if not tasks:
+            return
+        pool = self._ensure()
+        pending = set()
+        it = iter(tasks)
+        # keep a bounded number in flight so that results stream back steadily
+        for task in it:
+            pending.add(pool.submit(fn, task))
+            if len(pending) >= 4 * self.workers:
+                break
+        while pending:
+            done, pending = wait(pending, return_when=FIRST_COMPLETED)
+            for fut in done:
+                yield fut.result()
+                nxt = next(it, None)
+                if nxt is not None:
+                    pending.add(pool.submit(fn, nxt))
+
+    def close(self):
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
+
+
+class DaskExecutor:
+    """Runs on an existing Dask distributed cluster (a Client or its address)."""
+
+    name = "dask"
+
+    def __init__(self, scheduler):
+        from distributed import Client
+
+        if isinstance(scheduler, Client):
+            self.client, self._own = scheduler, False
+        elif isinstance(scheduler, str) and scheduler:
+            try:
+                self.client, self._own = Client(scheduler, timeout="10s"), True
+            except (OSError, TimeoutError) as exc:
+                raise ParameterError("scheduler", scheduler, f"the address of a running Dask scheduler ({exc})") from None
+        else:
+            raise ParameterError("scheduler", scheduler, "a dask.distributed.Client or an address like tcp://HOST:PORT")
+
+    def map_unordered(self, fn, tasks):
+        from distributed import as_completed
+
+        tasks = list(tasks)
+        if not tasks:
+            return
+        futures = self.client.map(fn, tasks, pure=False)
+        for fut in as_completed(futures):
+            yield fut.result()
+            fut.release()
+
+    def close(self):
+        if self._own:
+            self.client.close()
+
+
+def make_executor(scheduler=None, workers: int | None = None):
+    """``None``/``"local"``: local processes; ``"serial"``; a Dask Client or address."""
+    if scheduler is None or scheduler == "local":
+        return LocalExecutor(workers)
+    if scheduler == "serial":
+        return SerialExecutor()
+    return DaskExecutor(scheduler)
