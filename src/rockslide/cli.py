@@ -1,4 +1,4 @@
-"""Command-line interface: ``rockslide simulate`` (a thin layer over the API)."""
+"""Command-line interface: ``rockslide simulate | map | reproduce`` (a thin layer over the API)."""
 
 from __future__ import annotations
 
@@ -59,17 +59,41 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", help="write the time series to FILE.csv")
     s.add_argument("--plot", help="write theta(t), s1(t), lam_n, lam_t to FILE.png")
     s.add_argument("--json", action="store_true", help="print summary() as one JSON object")
+
+    m = sub.add_parser("map", help="classify a frequency x amplitude grid: rest, rocking, overturned")
+    m.add_argument("--preset", default="nozaki2009")
+    m.add_argument("--model", choices=("slide", "no-slide"), default="slide")
+    for name, default, unit in (("fmin", 0.1, "Hz"), ("fmax", 1.5, "Hz"), ("fstep", 0.05, "Hz"), ("amin", 5.0, "m/s^2"),
+                                ("amax", 30.0, "m/s^2"), ("astep", 0.1, "m/s^2"), ("tol", 0.01, "m/s^2")):  # fmt: skip
+        m.add_argument(f"--{name}", type=_float(f"--{name}"), default=default, help=f"{unit} (default {default:g})")
+    m.add_argument("--duration", type=_float("--duration"), default=10.0, help="run length in s (default 10)")
+    m.add_argument("--impact", help="housner or ratio:ETA")
+    m.add_argument("--pivot", choices=("free-flight", "bilateral"))
+    m.add_argument("--method", choices=("adaptive", "rk4"), default="adaptive")
+    m.add_argument("--set", dest="settings", action="append", type=_setting, default=[], metavar="NAME=VALUE")
+    _sweep_options(m)
+    m.add_argument("--out", help="results file (a Parquet dataset directory, e.g. map.parquet)")
+    m.add_argument("--plot", help="write the classification map to FILE.png or FILE.svg")
+    m.add_argument("--json", action="store_true", help="print per frequency the thresholds and islands as JSON")
+
+    r = sub.add_parser("reproduce", help="the paper's whole numerical study: sweeps, Figs. 4-10, report.md")
+    r.add_argument("--out", default="rockslide-study", help="output directory (default rockslide-study)")
+    r.add_argument("--quick", action="store_true", help="a coarse version in under a minute")
+    _sweep_options(r)
     return p
+
+
+def _sweep_options(p):
+    p.add_argument("--scheduler", help="tcp://HOST:PORT of a Dask scheduler (default: local processes)")
+    p.add_argument("--workers", type=int, help="local worker processes (default: all cores)")
+    p.add_argument("--overwrite", action="store_true", help="replace results written with other inputs")
+    p.add_argument("--quiet", action="store_true", help="no progress output")
 
 
 def _simulate(args) -> int:
     from . import Sine, preset, simulate
 
-    overrides = dict(args.settings)
-    if args.impact is not None:
-        overrides["impact"] = args.impact
-    if args.pivot is not None:
-        overrides["pivot"] = args.pivot
+    overrides = _overrides(args)
     if args.method == "adaptive" and args.dt is not None:
         raise ParameterError("--dt", args.dt, "only with --method rk4")
     if args.method == "rk4" and args.rtol is not None:
@@ -114,12 +138,80 @@ def _print_summary(args, s):
         c.print(f"the pivot was pulled (lam_n < 0) first at {s['t_first_negative_lam_n']:.4f} s")
 
 
+def _overrides(args) -> dict:
+    overrides = dict(args.settings)
+    if args.impact is not None:
+        overrides["impact"] = args.impact
+    if args.pivot is not None:
+        overrides["pivot"] = args.pivot
+    return overrides
+
+
+def _check_workers(args):
+    if args.workers is not None and args.workers < 1:
+        raise ParameterError("--workers", args.workers, "a whole number >= 1")
+
+
+def _map(args) -> int:
+    from .io import make_progress
+    from .study import run_map
+    from .sweep import SweepSpec, axis
+
+    _check_workers(args)
+    if args.plot is not None and not args.plot.lower().endswith((".png", ".svg")):
+        raise ParameterError("--plot", args.plot, "a file name ending in .png or .svg")
+    spec = SweepSpec(
+        args.preset, args.model == "slide", _overrides(args), axis(args.fmin, args.fmax, args.fstep, "--fmin/--fmax/--fstep"),
+        axis(args.amin, args.amax, args.astep, "--amin/--amax/--astep"), tol=args.tol, duration=args.duration,
+        method=args.method,
+    )  # fmt: skip
+    progress = make_progress(quiet=args.quiet or args.json, stream=sys.stderr if args.json else sys.stdout)
+    result = run_map(spec, args.out, args.scheduler, args.workers, args.overwrite, progress, label="map")
+    if args.plot:
+        from .plot import plot_map
+
+        plot_map(result, args.plot)
+    if args.json:
+        print(json.dumps(result.to_json()))
+    elif not args.quiet:
+        from rich.console import Console
+        from rich.table import Table
+
+        table = Table(title=f"{args.preset} ({args.model}): thresholds in m/s^2")
+        for col in ("f [Hz]", "rocking", "overturning", "safe islands"):
+            table.add_column(col)
+        for t in result.thresholds:
+            isl = ", ".join(f"{a:g}-{b:g}" for a, b in t["islands"]) or "-"
+            table.add_row(f"{t['frequency']:g}", str(t["rocking_threshold"]), str(t["overturning_threshold"]), isl)
+        Console().print(table)
+    return 0
+
+
+def _reproduce(args) -> int:
+    from .study import reproduce
+
+    _check_workers(args)
+    out = reproduce(args.out, args.quick, args.scheduler, args.workers, args.overwrite, args.quiet)
+    if not args.quiet:
+        from rich.console import Console
+
+        c = Console()
+        for line in out["checks"]:
+            c.print(line, markup=False)
+        c.print(f"wrote {len(out['figures'])} figures, the data and report.md to {args.out} in {out['timings']['total']:.1f} s")
+    return 0 if all(line.startswith("- HOLDS") for line in out["checks"]) else 1
+
+
 def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
         if args.command == "simulate":
             return _simulate(args)
+        if args.command == "map":
+            return _map(args)
+        if args.command == "reproduce":
+            return _reproduce(args)
     except ParameterError as exc:
         print(f"rockslide: error: {exc}", file=sys.stderr)
         return 2

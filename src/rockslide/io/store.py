@@ -2,10 +2,10 @@
 
 The results "file" is a Parquet dataset directory (``pandas.read_parquet``
 reads it whole).  Each finished run is appended at once as one JSON line to
-``journal.jsonl`` (flushed and synced), and the journal is folded into a new
+``_journal.jsonl`` (flushed and synced), and the journal is folded into a new
 Parquet part every few seconds and when the sweep ends.  A run is therefore
 on disk as soon as it completes; a line cut short by a kill is ignored.
-``sweep.json`` records the inputs, so that a restart with the same inputs
+``_sweep.json`` records the inputs, so that a restart with the same inputs
 resumes and one with other inputs is refused.
 """
 
@@ -20,8 +20,9 @@ from pathlib import Path
 
 from ..errors import ParameterError
 
-META = "sweep.json"
-JOURNAL = "journal.jsonl"
+# names starting with "_" are skipped by Parquet dataset readers
+META = "_sweep.json"
+JOURNAL = "_journal.jsonl"
 
 
 def _clean(v):
@@ -56,12 +57,13 @@ class RunStore:
                     )  # fmt: skip
         self.path.mkdir(parents=True, exist_ok=True)
         if not (self.path / META).exists():
-            tmp = self.path / (META + ".tmp")
+            tmp = self.path / ("_" + META + ".tmp")
             tmp.write_text(json.dumps({"inputs": self.inputs}, indent=1))
             os.replace(tmp, self.path / META)
         self._journal = None
         self._last_fold = time.monotonic()
         self._pending = 0
+        self.compact()
 
     # --- reading ------------------------------------------------------------
     def _parts(self):
@@ -119,14 +121,37 @@ class RunStore:
             except json.JSONDecodeError:
                 continue
         if rows:
-            n = len(self._parts())
+            parts = self._parts()
+            n = int(parts[-1].stem.split("-")[1]) + 1 if parts else 0
             name = f"part-{n:06d}.parquet"
-            tmp = self.path / (name + ".tmp")
+            tmp = self.path / ("_" + name + ".tmp")
             pd.DataFrame(rows).to_parquet(tmp, index=False)
             os.replace(tmp, self.path / name)
         # a kill between the part and this unlink only duplicates rows, which load() drops
         journal.unlink()
         self._pending = 0
 
-    def close(self) -> None:
+    def compact(self) -> None:
+        """Fold the journal and rewrite the parts as one, each run once.
+
+        The new part is written before the old ones are removed, so a kill
+        at any point loses nothing (it may leave duplicates, which the next
+        open removes).
+        """
+        import pandas as pd
+
         self.fold()
+        parts = self._parts()
+        if len(parts) <= 1:
+            return
+        rows = self.load()
+        last = int(parts[-1].stem.split("-")[1])
+        name = f"part-{last + 1:06d}.parquet"
+        tmp = self.path / ("_" + name + ".tmp")
+        pd.DataFrame(rows).to_parquet(tmp, index=False)
+        os.replace(tmp, self.path / name)
+        for p in parts:
+            p.unlink()
+
+    def close(self) -> None:
+        self.compact()

@@ -1,0 +1,179 @@
+"""Sweeps: thresholds, islands, resumable store, executors, failures."""
+
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pandas as pd
+import pytest
+
+import rockslide as rs
+from rockslide.io import RunStore
+from rockslide.study import run_map
+from rockslide.sweep import (
+    LocalExecutor,
+    SerialExecutor,
+    SweepSpec,
+    axis,
+    classify,
+    frequency_amplitude_map,
+    run_point,
+)
+
+SPEC = SweepSpec("nozaki2009", False, {}, (0.7, 1.3), axis(5.0, 29.0, 3.0, "amplitude"), tol=0.02)
+
+
+@pytest.fixture(scope="module")
+def serial_map():
+    return frequency_amplitude_map(SPEC, SerialExecutor())
+
+
+def _direct(f, a):
+    return classify(rs.simulate(rs.preset("nozaki2009", slide=False), rs.Sine(a, f), 10.0, save_dt=-1).summary())
+
+
+def test_thresholds_agree_with_direct_runs(serial_map):
+    for t in serial_map.thresholds:
+        f = t["frequency"]
+        for which, yes in (("rocking", ("rocking", "overturned")), ("overturning", ("overturned",))):
+            thr, low = t[f"{which}_threshold"], t[f"{which}_lower"]
+            assert thr is not None and low is not None
+            assert 0 < thr - low <= SPEC.tol + 1e-12
+            assert _direct(f, thr) in yes
+            # the transition lies within [thr - tol, thr]: above it the class is
+            # reached, at the bracket's lower end (>= thr - tol) it is not.  A
+            # point further down can still overturn: overturning is not monotonic.
+            assert _direct(f, low) not in yes
+
+
+def test_grid_is_kept_and_islands_are_grid_points_that_do_not_overturn(serial_map):
+    grid = serial_map.grid()
+    assert grid.shape == (2, len(SPEC.amplitudes)) and (grid >= 0).all()
+    for i, t in enumerate(serial_map.thresholds):
+        first = next(j for j, c in enumerate(grid[i]) if c == 2)
+        expected = [a for j, a in enumerate(SPEC.amplitudes) if j > first and grid[i, j] != 2]
+        listed = [a for a in SPEC.amplitudes if any(lo <= a <= hi for lo, hi in t["islands"])]
+        assert listed == expected
+    # the static uplift limit g x0 / y0 bounds the rocking threshold from below
+    for t in serial_map.thresholds:
+        assert t["rocking_threshold"] >= 9.81 * 0.7 / 1.2 - 1e-9
+
+
+def test_local_processes_and_dask_give_identical_results(serial_map):
+    ex = LocalExecutor(workers=2)
+    try:
+        local = frequency_amplitude_map(SPEC, ex)
+    finally:
+        ex.close()
+    from distributed import Client, LocalCluster
+
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None) as cl:
+        with Client(cl) as client:
+            dask = run_map(SPEC, scheduler=client)
+            dask_addr = run_map(SPEC, scheduler=cl.scheduler_address)
+    for other in (local, dask, dask_addr):
+        assert other.thresholds == serial_map.thresholds
+        a = {(r["frequency"], r["amplitude"]): r for r in serial_map.rows}
+        b = {(r["frequency"], r["amplitude"]): r for r in other.rows}
+        assert a.keys() == b.keys()
+        for k in a:
+            assert a[k]["class"] == b[k]["class"]
+            for col in ("t_rock", "t_overturn", "t_first_slip", "max_abs_theta"):
+                if a[k][col] is None:
+                    assert b[k][col] is None
+                else:
+                    assert abs(a[k][col] - b[k][col]) <= 1e-12
+
+
+def test_a_failed_run_is_recorded_and_the_sweep_goes_on(monkeypatch):
+    row = run_point(("housner-block", True, {"b": -1.0}, 1.0, 5.0, 1.0, "adaptive", None, None, "grid"))
+    assert row["status"] == "failed" and row["class"] == "failed" and "b" in row["message"]
+    import rockslide.integrate as integ
+
+    real = integ.simulate
+
+    def flaky(model, exc, *a, **k):
+        if abs(exc.amplitude - 11.0) < 1e-9:
+            raise RuntimeError("injected failure")
+        return real(model, exc, *a, **k)
+
+    monkeypatch.setattr(integ, "simulate", flaky)
+    spec = SweepSpec("nozaki2009", False, {}, (0.5,), axis(5.0, 14.0, 3.0, "amplitude"), tol=0.5)
+    res = frequency_amplitude_map(spec, SerialExecutor())
+    failed = [r for r in res.rows if r["class"] == "failed"]
+    assert len(failed) == 1 and "injected failure" in failed[0]["message"]
+    assert len([r for r in res.rows if r["kind"] == "grid"]) == 4
+
+
+def test_store_refuses_other_inputs_unless_overwrite(tmp_path):
+    out = tmp_path / "m.parquet"
+    spec = SweepSpec("nozaki2009", True, {}, (1.0,), axis(5.0, 8.0, 1.0, "amplitude"), tol=0.5)
+    run_map(spec, out)
+    other = SweepSpec("nozaki2009", True, {}, (1.0,), axis(5.0, 8.0, 0.5, "amplitude"), tol=0.5)
+    with pytest.raises(rs.ParameterError, match="amplitudes"):
+        run_map(other, out)
+    res = run_map(other, out, overwrite=True)
+    df = pd.read_parquet(out)
+    assert len(df) == len(res.rows) and df["version"].iloc[0] == rs.__version__
+    for col in ("frequency", "amplitude", "model_mu0", "model_impact", "duration", "method", "status", "t_rock",
+                "t_overturn", "max_constraint_residual", "class", "events"):  # fmt: skip
+        assert col in df.columns
+
+
+def _cli_map(out, *extra):
+    return [sys.executable, "-m", "rockslide.cli", "map", "--model", "slide", "--fmin", "0.6", "--fmax", "1.4",
+            "--fstep", "0.2", "--amin", "5", "--amax", "25", "--astep", "0.5", "--tol", "0.05", "--workers", "1",
+            "--out", str(out), *extra]  # fmt: skip
+
+
+def test_killed_sweep_resumes_with_every_point_once(tmp_path):
+    out = tmp_path / "killed.parquet"
+    log = tmp_path / "stderr.txt"
+    with open(log, "wb") as err:
+        proc = subprocess.Popen(_cli_map(out, "--quiet"), stdout=subprocess.DEVNULL, stderr=err)
+    journal = out / "_journal.jsonl"
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline:
+        if journal.exists() and journal.read_text().count("\n") >= 40:
+            break
+        if proc.poll() is not None:
+            pytest.fail("the sweep ended before it could be killed: " + log.read_text())
+        time.sleep(0.02)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    assert proc.returncode == -signal.SIGKILL
+    before = RunStore(out, SweepSpec("nozaki2009", True, {}, axis(0.6, 1.4, 0.2, "f"), axis(5, 25, 0.5, "a"), 0.05).inputs()).load()
+    assert 40 <= len(before) < 5 * 41
+    done = subprocess.run(_cli_map(out, "--json"), capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    thresholds = json.loads(done.stdout)
+    assert [t["frequency"] for t in thresholds] == [0.6, 0.8, 1.0, 1.2, 1.4]
+    df = pd.read_parquet(out)
+    keys = list(zip(df["frequency"].round(9), df["amplitude"].round(9), strict=True))
+    assert len(keys) == len(set(keys))  # every point exactly once
+    grid = {(round(f, 9), round(a, 9)) for f in axis(0.6, 1.4, 0.2, "f") for a in axis(5, 25, 0.5, "a")}
+    assert grid <= set(keys)
+    after = {(round(r["frequency"], 9), round(r["amplitude"], 9)): r for r in df.to_dict("records")}
+    for r in before:
+        new = after[(round(r["frequency"], 9), round(r["amplitude"], 9))]
+        for k, v in r.items():
+            w = new[k]
+            if isinstance(v, float) and math.isnan(v) or v is None:
+                assert w is None or (isinstance(w, float) and math.isnan(w)), k
+            else:
+                assert w == v, k
+    # a clean restart has nothing left to run
+    again = subprocess.run(_cli_map(out), capture_output=True, text=True, timeout=600)
+    assert again.returncode == 0 and "0/0 runs" in again.stdout
+
+
+def test_progress_lines_when_not_a_terminal(tmp_path):
+    proc = subprocess.run(_cli_map(tmp_path / "p.parquet")[:-2] + ["--fmax", "0.6"], capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0
+    assert "runs/s" in proc.stdout and "done in" in proc.stdout
+    quiet = subprocess.run(_cli_map(tmp_path / "q.parquet", "--quiet", "--fmax", "0.6"), capture_output=True, text=True, timeout=600)
+    assert quiet.returncode == 0 and quiet.stdout == ""
