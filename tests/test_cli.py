@@ -69,3 +69,25 @@ def test_bad_input_exits_2_without_traceback(args, needle):
     assert "Traceback" not in proc.stderr
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and needle in lines[0]
+
+
+@pytest.mark.parametrize(
+    "args, needle",
+    [
+        (["--fstep", "0"], "step"),
+        (["--fmin", "2", "--fmax", "1"], "range"),
+        (["--workers", "0"], "--workers"),
+        (["--tol", "-1"], "tol"),
+        (["--plot", "x.txt"], "--plot"),
+        (["--set", "mu0=-1"], "mu0"),
+        (["--preset", "nope"], "preset"),
+    ],
+)
+def test_map_bad_input_exits_2(args, needle, tmp_path):
+    proc = subprocess.run(
+        [sys.executable, "-m", "rockslide.cli", "map", "--quiet", "--out", str(tmp_path / "m.parquet"), *args],
+        capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    assert needle in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "m.parquet").exists()

@@ -30,9 +30,13 @@ VARIANTS = {
 def run_map(spec: SweepSpec, out=None, scheduler=None, workers=None, overwrite=False, progress=None, label="map"):
     """Run a map, appending each finished run to ``out`` and resuming from it."""
     progress = progress or make_progress(quiet=True)
-    store = RunStore(out, spec.inputs(), overwrite=overwrite) if out is not None else None
-    cache = {key(r["frequency"], r["amplitude"]): r for r in store.load()} if store else {}
     executor = make_executor(scheduler, workers)
+    try:
+        store = RunStore(out, spec.inputs(), overwrite=overwrite) if out is not None else None
+    except Exception:
+        executor.close()
+        raise
+    cache = {key(r["frequency"], r["amplitude"]): r for r in store.load()} if store else {}
 
     def on_result(row):
         if store is not None:
