@@ -69,3 +69,16 @@ def test_ratio_one_keeps_the_angular_velocity_through_impacts():
     for e in res.events:
         if e.kind == "impact":
             assert e.omega_after == pytest.approx(e.omega_before, rel=1e-12)
+
+
+def test_seated_slip_limit_is_reported_when_friction_cannot_hold_the_seated_body():
+    # a block on flat ground starts to slide when |a_X| > mu0 g, long before it rocks (g b/h)
+    res = rs.simulate(rs.preset("housner-block", mu=0.3, mu0=0.3), rs.Sine(4.0, 1.0), 2.0)
+    t = math.asin(0.3 * G / 4.0) / (2 * math.pi)
+    assert res.summary()["t_seated_slip_limit"] == pytest.approx(t, abs=1e-9)
+    assert [e.kind for e in res.events] == ["seated-slip-limit"]
+    # the no-slide model has no sliding; the paper's seat holds with mu0 = 0.7
+    ns = rs.simulate(rs.preset("housner-block", slide=False, mu0=0.3), rs.Sine(4.0, 1.0), 2.0)
+    assert ns.summary()["t_seated_slip_limit"] is None
+    noz = rs.simulate(rs.preset("nozaki2009"), rs.Sine(11.0, 1.2), 10.0)
+    assert noz.summary()["t_seated_slip_limit"] is None

@@ -1,12 +1,16 @@
 """rockslide: planar rocking, sliding and overturning of a rigid body on a shaking base."""
 
-from ._version import __version__
-from .contact.impact import Housner, ImpactLaw, Ratio
-from .errors import ParameterError
-from .excitation import Callable, Excitation, Record, Sine
-from .integrate import RK4, Dopri5, Event, ExplicitRK, Result, simulate
-from .dynamics.system import AugmentedSystem, augmented_system
-from .model import Arc, Body, Line, Model, Point, Site, preset, preset_parameters
+from ._cache import ensure_fresh_cache
+
+ensure_fresh_cache()  # before any compiled kernel is imported
+
+from ._version import __version__  # noqa: E402
+from .contact.impact import Housner, ImpactLaw, Ratio  # noqa: E402
+from .errors import ParameterError  # noqa: E402
+from .excitation import Callable, Excitation, Record, Sine  # noqa: E402
+from .integrate import RK4, Dopri5, Event, ExplicitRK, Result, simulate  # noqa: E402
+from .dynamics.system import AugmentedSystem, augmented_system  # noqa: E402
+from .model import Arc, Body, Line, Model, Point, Site, preset, preset_parameters  # noqa: E402
 
 __all__ = [
     "Arc", "AugmentedSystem", "Body", "Callable", "Dopri5", "Event", "Excitation", "ExplicitRK", "Housner", "ImpactLaw",

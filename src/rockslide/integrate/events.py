@@ -19,11 +19,13 @@ import math
 import numpy as np
 from numba import njit
 
-from ..contact.geometry import closest_contact, body_point
+from ..contact.friction import seated_slide_drive
+from ..contact.geometry import body_point, closest_contact
 from ..dynamics.augmented import accelerations, slip_velocity
 from ..dynamics.state import (
     FLIGHT,
     P_G,
+    P_I,
     P_M,
     P_MU0,
     P_ROCK,
@@ -43,7 +45,8 @@ EV_CONTACT0 = 6  # gap of site 0 closes (eqs. 24-27)
 EV_CONTACT1 = 7  # gap of site 1 closes
 EV_OVERTURN = 8  # vertical through G passes the pivot's contact point
 EV_ROCKING = 9  # |theta| reaches the rocking angle
-NEV = 10
+EV_SEAT_SLIP = 10  # the seated body would slide on both sites (not modelled: logged)
+NEV = 11
 EVENT_NAMES = (
     "uplift",
     "uplift",
@@ -55,6 +58,7 @@ EVENT_NAMES = (
     "impact",
     "overturn",
     "rocking",
+    "seated-slip-limit",
 )
 INACTIVE = -1.0
 
@@ -191,6 +195,7 @@ def event_values(mode, pivot, sigma, y, aX, aY, P, S, enabled, g, ydot):
             # moment about k's contact point has that sign
             g[EV_UPLIFT0 + k] = -side * seated_moment(S[k], y, aX, aY, P)
         g[EV_SEAT_LIFT] = -(P[P_G] + aY)
+        g[EV_SEAT_SLIP] = seated_slide_drive(S, y, aX, aY, P[P_M], P[P_I], P[P_G], P[P_MU0])
     elif mode == FLIGHT:
         accelerations(mode, S[0], sigma, y, aX, aY, P, ydot)
         lam_n = 0.0

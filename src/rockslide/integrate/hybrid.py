@@ -27,6 +27,7 @@ from .events import (
     EV_OVERTURN,
     EV_ROCKING,
     EV_SEAT_LIFT,
+    EV_SEAT_SLIP,
     EV_SLIP_END,
     EV_SLIP_ONSET,
     EV_UPLIFT0,
@@ -61,6 +62,7 @@ class _Run:
         self.enabled = np.ones(NEV, dtype=np.bool_)
         if not model.slide:
             self.enabled[EV_SLIP_ONSET] = False
+            self.enabled[EV_SEAT_SLIP] = False
         self.events: list[Event] = []
         self.rows: list[np.ndarray] = []
         self.buf = np.zeros((BUF_ROWS, 14))
@@ -278,7 +280,7 @@ class _Run:
     def immediate(self, mode, g0):
         """An event whose condition already holds when a mode starts."""
         if mode == SEATED:
-            for k in (EV_SEAT_LIFT, EV_UPLIFT0, EV_UPLIFT0 + 1):
+            for k in (EV_SEAT_LIFT, EV_UPLIFT0, EV_UPLIFT0 + 1, EV_SEAT_SLIP):
                 if self.enabled[k] and g0[k] > 0.0:
                     return k
         return None
@@ -292,6 +294,11 @@ class _Run:
         if k == EV_ROCKING:
             self.events.append(Event(t, "rocking", self.site_name(pivot) if mode in (STICK, SLIP) else None))
             self.enabled[EV_ROCKING] = False
+            return mode, pivot, sigma, y
+        if k == EV_SEAT_SLIP:
+            # sliding on both sites is not a state of this model: say when it would start
+            self.events.append(Event(t, "seated-slip-limit", None))
+            self.enabled[EV_SEAT_SLIP] = False
             return mode, pivot, sigma, y
         if k == EV_LAM_N:
             if self.t_first_negative_lam_n is None:

@@ -139,6 +139,7 @@ class Result:
             "slip_distance": float(self.stats["slip_distance"]),
             "max_constraint_residual": float(self.stats["max_constraint_residual"]),
             "t_first_negative_lam_n": self.stats.get("t_first_negative_lam_n"),
+            "t_seated_slip_limit": self.first("seated-slip-limit"),
             "n_steps": int(self.stats["n_steps"]),
             "n_rejected": int(self.stats["n_rejected"]),
             "events": [{"t": e.t, "kind": e.kind, "site": e.site} for e in self.events],
