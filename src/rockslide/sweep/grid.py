@@ -90,7 +90,7 @@ class SweepSpec:
 SUMMARY_FIELDS = (
     "status", "message", "t_end", "rocked", "t_rock", "overturned", "t_overturn", "max_abs_theta",
     "t_max_abs_theta", "slipped", "t_first_slip", "n_impacts", "slip_distance", "max_constraint_residual",
-    "t_first_negative_lam_n", "n_steps", "n_rejected",
+    "t_first_negative_lam_n", "t_seated_slip_limit", "n_steps", "n_rejected",
 )  # fmt: skip
 
 

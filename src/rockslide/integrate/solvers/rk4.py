@@ -34,6 +34,8 @@ class RK4(ExplicitRK):
     )
     error_order = 0
     adaptive = False
+    #: steps of 1e-6 s are far shorter than any event's time scale: test the ends only
+    n_sub = 0
 
     def __post_init__(self):
         check_positive("dt", self.dt)
