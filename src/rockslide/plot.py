@@ -180,7 +180,10 @@ def fig_s1(runs: dict, stem, title):
     plt = _plt()
     fig, ax = plt.subplots(figsize=(10, 4.5), constrained_layout=True)
     for i, (name, r) in enumerate(runs.items()):
-        ax.plot(r.t, r.s1 * 1e3, color=f"C{i}", lw=1.3, label=f"s1, {name}")
+        # s1 belongs to the pivot site: one line per site, broken where the other pivots
+        for j, site in enumerate(sorted(set(r.pivot) - {""})):
+            y = np.where(r.pivot == site, r.s1 * 1e3, np.nan)
+            ax.plot(r.t, y, color=f"C{2 * i + j}", lw=1.3, ls="-" if j == 0 else "--", label=f"s1 at {site}, {name}")
     ax.set_xlabel("time t [s]")
     ax.set_ylabel("contact point on the body s1 [mm]")
     ax.grid(alpha=0.3)
