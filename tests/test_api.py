@@ -159,3 +159,17 @@ def test_custom_body_arc_corners_on_ground():
     up = [e for e in res.events if e.kind == "uplift"][0]
     assert up.t == pytest.approx(math.asin(9.81 * 0.65 / 1.2 / 8.0) / (2 * math.pi), abs=1e-6)
     assert res.summary()["max_constraint_residual"] < 1e-12
+
+
+def test_paper_moment_option_is_R_f_T_and_close_to_the_exact_moment():
+    exc = rs.Sine(11.0, 1.2)
+    exact = rs.simulate(rs.preset("nozaki2009"), exc, 10.0)
+    paper = rs.simulate(rs.preset("nozaki2009", moment="paper"), exc, 10.0)
+    m = np.isfinite(exact.moment)
+    np.testing.assert_allclose(np.abs(paper.moment[m]), 1.4 * np.abs(paper.lam_t[m]), rtol=1e-12)
+    # the normal force passes near G (MODEL.md section 2): the exact moment is mostly R f_T
+    rel = np.sqrt(np.mean((exact.moment[m] - paper.moment[m]) ** 2) / np.mean(exact.moment[m] ** 2))
+    assert rel < 0.25
+    assert np.corrcoef(exact.moment[m], paper.moment[m])[0, 1] > 0.95
+    with pytest.raises(rs.ParameterError, match="moment"):
+        rs.preset("nozaki2009", moment="guess")
