@@ -43,6 +43,7 @@ def run_map(spec: SweepSpec, out=None, scheduler=None, workers=None, overwrite=F
             store.append(row)
         progress.advance()
 
+    executor.start()
     progress.start(label)
     try:
         return frequency_amplitude_map(spec, executor, cache, on_result, progress.add_total)

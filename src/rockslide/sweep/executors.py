@@ -10,6 +10,7 @@ from __future__ import annotations
 import multiprocessing as mp
 import os
 import sys
+import threading
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
 from ..errors import ParameterError
@@ -19,6 +20,9 @@ class SerialExecutor:
     """Every run in this process, one after the other."""
 
     name = "serial"
+
+    def start(self):
+        pass
 
     def map_unordered(self, fn, tasks):
         for task in tasks:
@@ -46,10 +50,15 @@ class LocalExecutor:
         self.workers = workers or os.cpu_count() or 1
         self._pool = None
 
-    def _ensure(self):
+    def start(self):
+        """Start the workers (before any thread, such as a progress bar's, exists)."""
         if self._pool is None:
-            # fork shares the parent's compiled kernels; elsewhere spawn loads the cache
-            method = "fork" if sys.platform.startswith("linux") else "spawn"
+            # fork shares the parent's compiled kernels, but only a single-threaded
+            # process forks safely; otherwise the workers load them from the cache
+            if sys.platform.startswith("linux"):
+                method = "fork" if threading.active_count() == 1 else "forkserver"
+            else:
+                method = "spawn"
             if method == "fork":
                 _warm()
             self._pool = ProcessPoolExecutor(self.workers, mp_context=mp.get_context(method), initializer=_warm)
@@ -59,7 +68,7 @@ class LocalExecutor:
         tasks = list(tasks)
         if not tasks:
             return
-        pool = self._ensure()
+        pool = self.start()
         pending = set()
         it = iter(tasks)
         # keep a bounded number in flight so that results stream back steadily
@@ -98,6 +107,9 @@ class DaskExecutor:
                 raise ParameterError("scheduler", scheduler, f"the address of a running Dask scheduler ({exc})") from None
         else:
             raise ParameterError("scheduler", scheduler, "a dask.distributed.Client or an address like tcp://HOST:PORT")
+
+    def start(self):
+        pass
 
     def map_unordered(self, fn, tasks):
         from distributed import as_completed
