@@ -4,47 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 
-def plot_run(result, path=None, title=None):
-    """theta(t) with the excitation dotted, s1(t), lam_n and lam_t.
-
-    Returns the matplotlib figure; writes it when ``path`` is given.
-    """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    s = result.series
-    t = s["t"]
-    fig, axes = plt.subplots(3, 1, figsize=(8.0, 8.0), sharex=True, constrained_layout=True)
-    ax = axes[0]
-    ax.plot(t, s["theta"], color="C0", lw=1.4, label="theta")
-    ax.set_ylabel("angular displacement theta [rad]")
-    ax2 = ax.twinx()
-    ax2.plot(t, s["aX"], color="0.35", ls=":", lw=1.2, label="excitation a_X")
-    ax2.set_ylabel("base acceleration a_X [m/s$^2$]")
-    lines = ax.get_lines() + ax2.get_lines()
-    ax.legend(lines, [ln.get_label() for ln in lines], loc="upper left", fontsize=8)
-    for e in result.events:
-        if e.kind in ("overturn", "slip-onset"):
-            ax.axvline(e.t, color="C3" if e.kind == "overturn" else "C2", lw=0.8, alpha=0.6)
-    axes[1].plot(t, s["s1"], color="C1", lw=1.2)
-    axes[1].set_ylabel("contact point s1 [m or rad]")
-    axes[2].plot(t, s["lam_n"] / 1e3, color="C0", lw=1.0, label="lam_n (normal)")
-    axes[2].plot(t, s["lam_t"] / 1e3, color="C3", lw=1.0, label="lam_t (tangential)")
-    axes[2].set_ylabel("contact force [kN]")
-    axes[2].set_xlabel("time t [s]")
-    axes[2].legend(loc="upper right", fontsize=8)
-    for a in axes:
-        a.grid(alpha=0.3)
-    if title:
-        fig.suptitle(title)
-    if path is not None:
-        fig.savefig(path, dpi=120)
-        plt.close(fig)
-    return fig
-
-
 DPI = 100
 CLASS_COLORS = ("#e8e8e8", "#bcd7f0", "#f4b9b2")  # rest, rocking, overturned
 
@@ -56,6 +15,61 @@ def _plt():
     import matplotlib.pyplot as plt
 
     return plt
+
+
+def plot_run(result, path=None, title=None):
+    """theta(t) with the excitation dotted, s1(t), lam_n and lam_t.
+
+    Returns the matplotlib figure; writes it when ``path`` is given.
+    """
+    plt = _plt()
+    s = result.series
+    fig, axes = plt.subplots(3, 1, figsize=(8.0, 8.0), sharex=True, constrained_layout=True)
+    _theta_with_excitation(axes[0], {"": result})
+    for e in result.events:
+        if e.kind in ("overturn", "slip-onset"):
+            axes[0].axvline(e.t, color="C3" if e.kind == "overturn" else "C2", lw=0.8, alpha=0.6)
+    _s1_by_site(axes[1], {"": result}, scale=1.0)
+    axes[1].set_ylabel("contact point s1 [m or rad]")
+    axes[2].plot(s["t"], s["lam_n"] / 1e3, color="C0", lw=1.0, label="lam_n (normal)")
+    axes[2].plot(s["t"], s["lam_t"] / 1e3, color="C3", lw=1.0, label="lam_t (tangential)")
+    axes[2].set_ylabel("contact force [kN]")
+    axes[2].set_xlabel("time t [s]")
+    axes[2].legend(loc="upper right", fontsize=8)
+    if title:
+        fig.suptitle(title)
+    if path is not None:
+        fig.savefig(path, dpi=120)
+        plt.close(fig)
+    return fig
+
+
+def _theta_with_excitation(ax, runs: dict):
+    """theta(t) of the named runs, the first run's excitation dotted on a second axis."""
+    for i, (name, r) in enumerate(runs.items()):
+        end = f", overturns at {r.t_overturn:.2f} s" if r.t_overturn else ""
+        label = f"theta, {name}{end}" if name else f"theta{end}"
+        ax.plot(r.t, r.theta, color=f"C{i}", lw=1.5, label=label)
+    ax.set_ylabel("angular displacement theta [rad]")
+    ax.grid(alpha=0.3)
+    ax2 = ax.twinx()
+    r = next(iter(runs.values()))
+    t = np.linspace(0.0, r.t_end, 2000)
+    ax2.plot(t, r.excitation(t)[0], color="0.3", ls=":", lw=1.2, label="excitation a_X")
+    ax2.set_ylabel("base acceleration a_X [m/s$^2$]")
+    lines = ax.get_lines() + ax2.get_lines()
+    ax.legend(lines, [ln.get_label() for ln in lines], loc="upper left", fontsize=8)
+
+
+def _s1_by_site(ax, runs: dict, scale=1e3):
+    """s1(t): one line per pivot site, broken where the other site pivots."""
+    for i, (name, r) in enumerate(runs.items()):
+        for j, site in enumerate(sorted(set(r.pivot) - {""})):
+            y = np.where(r.pivot == site, r.s1 * scale, np.nan)
+            label = f"s1 at {site}, {name}" if name else f"s1 at {site}"
+            ax.plot(r.t, y, color=f"C{2 * i + j}", lw=1.3, ls="-" if j == 0 else "--", label=label)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
 
 
 def _save(fig, stem):
@@ -158,19 +172,8 @@ def fig_theta(runs: dict, stem, title):
     """theta(t) of the named runs with the excitation dotted; 1000 x 450 px."""
     plt = _plt()
     fig, ax = plt.subplots(figsize=(10, 4.5), constrained_layout=True)
-    for i, (name, r) in enumerate(runs.items()):
-        end = f", overturns at {r.t_overturn:.2f} s" if r.t_overturn else ""
-        ax.plot(r.t, r.theta, color=f"C{i}", lw=1.5, label=f"theta, {name}{end}")
+    _theta_with_excitation(ax, runs)
     ax.set_xlabel("time t [s]")
-    ax.set_ylabel("angular displacement theta [rad]")
-    ax.grid(alpha=0.3)
-    ax2 = ax.twinx()
-    r = next(iter(runs.values()))
-    t = np.linspace(0.0, 10.0 if r.status != "overturned" else r.t_end, 2000)
-    ax2.plot(t, r.excitation(t)[0], color="0.3", ls=":", lw=1.2, label="excitation a_X")
-    ax2.set_ylabel("base acceleration a_X [m/s$^2$]")
-    lines = ax.get_lines() + ax2.get_lines()
-    ax.legend(lines, [ln.get_label() for ln in lines], loc="upper left", fontsize=8)
     ax.set_title(title)
     return _save(fig, stem)
 
@@ -179,14 +182,8 @@ def fig_s1(runs: dict, stem, title):
     """Transfer of the contact point s1(t) of the named runs; 1000 x 450 px."""
     plt = _plt()
     fig, ax = plt.subplots(figsize=(10, 4.5), constrained_layout=True)
-    for i, (name, r) in enumerate(runs.items()):
-        # s1 belongs to the pivot site: one line per site, broken where the other pivots
-        for j, site in enumerate(sorted(set(r.pivot) - {""})):
-            y = np.where(r.pivot == site, r.s1 * 1e3, np.nan)
-            ax.plot(r.t, y, color=f"C{2 * i + j}", lw=1.3, ls="-" if j == 0 else "--", label=f"s1 at {site}, {name}")
+    _s1_by_site(ax, runs)
     ax.set_xlabel("time t [s]")
     ax.set_ylabel("contact point on the body s1 [mm]")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
     ax.set_title(title)
     return _save(fig, stem)

@@ -26,13 +26,13 @@ differentiated once: ``B q'' = gamma_roll``.
 
 from numba import njit
 
-from .geometry import POINT, base_normal, body_tangent, profile_eval, rotate
+from .geometry import POINT, base_normal, body_tangent, has_tangency, profile_eval, rotate
 
 
 @njit(cache=True)
 def n_rows(site):
     """Number of constraint rows: 2 position rows, plus tangency if smooth."""
-    return 3 if int(site[0]) != POINT and int(site[7]) != POINT else 2
+    return 3 if has_tangency(site) else 2
 
 
 @njit(cache=True)

@@ -40,7 +40,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ..contact.geometry import POINT, base_normal, material_velocity, profile_eval, rotate
+from ..contact.geometry import base_normal, material_velocity, n_params, profile_eval, rotate
 from ..contact.jacobians import constraint_terms, n_rows, rolling_terms
 from .linalg import solve_small
 from .state import FLIGHT, NQ, P_BILATERAL, P_G, P_I, P_M, P_MU, SEATED, STICK
@@ -55,7 +55,7 @@ def assemble(mode, site, sigma, sn, y, aX, aY, P, Amat, rhs):
     Returns ``(n, n_s, n_r)``: the system size and the numbers of contact
     parameters and constraint rows.
     """
-    n_s = 1 if int(site[0]) == POINT else 2
+    n_s = n_params(site)
     n_r = n_rows(site)
     n = 3 + n_s + n_r + (1 if mode == STICK else 0)
     for i in range(n):

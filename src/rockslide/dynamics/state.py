@@ -14,8 +14,7 @@ SEATED = 0
 STICK = 1
 SLIP = 2
 FLIGHT = 3
-OVERTURNED = 4
-MODE_NAMES = ("seated", "rocking-stick", "rocking-slip", "free-flight", "overturned")
+MODE_NAMES = ("seated", "rocking-stick", "rocking-slip", "free-flight")
 
 # packed model parameters P
 P_M, P_I, P_G, P_MU, P_MU0, P_BILATERAL, P_ROCK, P_SIDE0, P_SIDE1, P_ARM = range(10)

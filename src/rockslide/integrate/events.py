@@ -47,19 +47,6 @@ EV_OVERTURN = 8  # vertical through G passes the pivot's contact point
 EV_ROCKING = 9  # |theta| reaches the rocking angle
 EV_SEAT_SLIP = 10  # the seated body would slide on both sites (not modelled: logged)
 NEV = 11
-EVENT_NAMES = (
-    "uplift",
-    "uplift",
-    "lift-off",
-    "slip-onset",
-    "slip-end",
-    "lift-off",
-    "impact",
-    "impact",
-    "overturn",
-    "rocking",
-    "seated-slip-limit",
-)
 INACTIVE = -1.0
 
 

@@ -14,8 +14,8 @@ import math
 import numpy as np
 from numba import njit
 
-from ..contact.geometry import base_normal, closest_contact, profile_eval, rotate
-from ..contact.jacobians import constraint_terms, n_rows, rolling_terms
+from ..contact.geometry import base_normal, closest_contact, n_params, profile_eval, rotate
+from ..contact.jacobians import constraint_terms, n_rows
 from ..dynamics.augmented import accelerations
 from ..dynamics.state import NQ, NY, P_I, P_M, SLIP, STICK
 from ..excitation import exc_eval
@@ -53,7 +53,7 @@ def project(mode, pivot, y, P, S):
     site = S[pivot]
     mi0 = 1.0 / P[P_M]
     mi2 = 1.0 / P[P_I]
-    point = int(site[0]) == 0
+    point = n_params(site) == 1
     for _ in range(3):
         gap, s1, s2, nx, ny = closest_contact(site, y[0], y[1], y[2])
         if not point:
@@ -100,7 +100,7 @@ def project(mode, pivot, y, P, S):
     gam = np.empty(3)
     constraint_terms(site, y[0:3], y[3:5], y[NQ : NQ + 3], y[NQ + 3 : NQ + 5], C, Cq, Cs, gam)
     nr = n_rows(site)
-    ns = 1 if point else 2
+    ns = n_params(site)
     rv = np.empty(3)
     for r in range(nr):
         rv[r] = Cq[r, 0] * y[NQ] + Cq[r, 1] * y[NQ + 1] + Cq[r, 2] * y[NQ + 2]
@@ -123,36 +123,13 @@ def project(mode, pivot, y, P, S):
         det = a00 * a11 - a01 * a01
         y[NQ + 3] = (a11 * b0 - a01 * b1) / det
         y[NQ + 4] = (a00 * b1 - a01 * b0) / det
-    return residual(mode, pivot, y, S)
-
-
-@njit(cache=True)
-def residual(mode, pivot, y, S):
-    """Largest position and velocity constraint residual of a pivot state."""
-    if mode != STICK and mode != SLIP:
-        return 0.0
-    site = S[pivot]
-    C = np.empty(3)
-    Cq = np.empty((3, 3))
-    Cs = np.empty((3, 2))
-    gam = np.empty(3)
-    qd = y[NQ : NQ + 3]
-    sd = y[NQ + 3 : NQ + 5]
-    constraint_terms(site, y[0:3], y[3:5], qd, sd, C, Cq, Cs, gam)
-    nr = n_rows(site)
-    ns = 1 if int(site[0]) == 0 else 2
+    # residual of what the step leaves: C, Cq q' + Cs s' and, in stick, B q'
     worst = 0.0
     for r in range(nr):
-        vr = Cq[r, 0] * qd[0] + Cq[r, 1] * qd[1] + Cq[r, 2] * qd[2]
-        if ns == 2:
-            vr += Cs[r, 0] * sd[0] + Cs[r, 1] * sd[1]
-        else:
-            vr += Cs[r, 0] * sd[1]
+        vr = rv[r] + (Cs[r, 0] * y[NQ + 4] if ns == 1 else Cs[r, 0] * y[NQ + 3] + Cs[r, 1] * y[NQ + 4])
         worst = max(worst, abs(C[r]), abs(vr))
     if mode == STICK:
-        B = np.empty(3)
-        rolling_terms(site, y[0:3], y[3:5], qd, sd, B)
-        worst = max(worst, abs(B[0] * qd[0] + B[1] * qd[1] + B[2] * qd[2]))
+        worst = max(worst, abs(Gm[1, 0] * y[NQ] + Gm[1, 1] * y[NQ + 1] + Gm[1, 2] * y[NQ + 2]))
     return worst
 
 

@@ -13,12 +13,6 @@ from ..dynamics.augmented import accelerations, contact_moment, slip_velocity
 from ..dynamics.state import MODE_NAMES, NQ, NY, P_ARM, SLIP, STICK
 from ..excitation import exc_eval
 
-STATUS_MESSAGES = {
-    "completed": "The run reached its end time.",
-    "overturned": "The body overturned.",
-    "failed": "The integration failed.",
-}
-
 
 @dataclass(frozen=True)
 class Event:

@@ -62,7 +62,6 @@ class RunStore:
             os.replace(tmp, self.path / META)
         self._journal = None
         self._last_fold = time.monotonic()
-        self._pending = 0
         self.compact()
 
     # --- reading ------------------------------------------------------------
@@ -76,13 +75,7 @@ class RunStore:
         rows = []
         for part in self._parts():
             rows.extend(pd.read_parquet(part).to_dict("records"))
-        journal = self.path / JOURNAL
-        if journal.exists():
-            for line in journal.read_text().splitlines():
-                try:
-                    rows.append(json.loads(line))
-                except json.JSONDecodeError:
-                    continue  # a line cut short by a kill
+        rows.extend(self._journal_rows())
         seen, out = set(), []
         for r in rows:
             r = {k: _clean(v) for k, v in r.items()}
@@ -92,21 +85,40 @@ class RunStore:
                 out.append(r)
         return out
 
+    def _journal_rows(self) -> list[dict]:
+        journal = self.path / JOURNAL
+        rows = []
+        if journal.exists():
+            for line in journal.read_text().splitlines():
+                try:
+                    rows.append(json.loads(line))
+                except json.JSONDecodeError:
+                    continue  # a line cut short by a kill
+        return rows
+
     # --- writing --------------------------------------------------------------
+    def _write_part(self, rows: list[dict]) -> None:
+        """Write rows as the next part, atomically (temporary name, then rename)."""
+        import pandas as pd
+
+        parts = self._parts()
+        n = int(parts[-1].stem.split("-")[1]) + 1 if parts else 0
+        name = f"part-{n:06d}.parquet"
+        tmp = self.path / ("_" + name + ".tmp")
+        pd.DataFrame(rows).to_parquet(tmp, index=False)
+        os.replace(tmp, self.path / name)
+
     def append(self, row: dict) -> None:
         if self._journal is None:
             self._journal = open(self.path / JOURNAL, "a", encoding="utf-8")
         self._journal.write(json.dumps({k: _clean(v) for k, v in row.items()}) + "\n")
         self._journal.flush()
         os.fsync(self._journal.fileno())
-        self._pending += 1
         if time.monotonic() - self._last_fold > self.fold_every:
             self.fold()
 
     def fold(self) -> None:
         """Move the journal's rows into a new Parquet part."""
-        import pandas as pd
-
         if self._journal is not None:
             self._journal.close()
             self._journal = None
@@ -114,22 +126,11 @@ class RunStore:
         self._last_fold = time.monotonic()
         if not journal.exists():
             return
-        rows = []
-        for line in journal.read_text().splitlines():
-            try:
-                rows.append(json.loads(line))
-            except json.JSONDecodeError:
-                continue
+        rows = self._journal_rows()
         if rows:
-            parts = self._parts()
-            n = int(parts[-1].stem.split("-")[1]) + 1 if parts else 0
-            name = f"part-{n:06d}.parquet"
-            tmp = self.path / ("_" + name + ".tmp")
-            pd.DataFrame(rows).to_parquet(tmp, index=False)
-            os.replace(tmp, self.path / name)
+            self._write_part(rows)
         # a kill between the part and this unlink only duplicates rows, which load() drops
         journal.unlink()
-        self._pending = 0
 
     def compact(self) -> None:
         """Fold the journal and rewrite the parts as one, each run once.
@@ -138,18 +139,11 @@ class RunStore:
         at any point loses nothing (it may leave duplicates, which the next
         open removes).
         """
-        import pandas as pd
-
         self.fold()
         parts = self._parts()
         if len(parts) <= 1:
             return
-        rows = self.load()
-        last = int(parts[-1].stem.split("-")[1])
-        name = f"part-{last + 1:06d}.parquet"
-        tmp = self.path / ("_" + name + ".tmp")
-        pd.DataFrame(rows).to_parquet(tmp, index=False)
-        os.replace(tmp, self.path / name)
+        self._write_part(self.load())
         for p in parts:
             p.unlink()
 
