@@ -176,12 +176,16 @@ def event_values(mode, pivot, sigma, y, aX, aY, P, S, enabled, g, ydot):
     if mode == SEATED:
         for i in range(10):
             ydot[i] = 0.0
+        load = P[P_G] + aY
         for k in range(2):
             side = P[P_SIDE0 + k]
             # rocking on site k turns the body by -side: uplift when the
-            # moment about k's contact point has that sign
-            g[EV_UPLIFT0 + k] = -side * seated_moment(S[k], y, aX, aY, P)
-        g[EV_SEAT_LIFT] = -(P[P_G] + aY)
+            # moment about k's contact point has that sign.  Uplift needs a
+            # base that pushes: when the vertical load vanishes both moments
+            # vanish with it, and the body leaves the base (EV_SEAT_LIFT).
+            m = -side * seated_moment(S[k], y, aX, aY, P)
+            g[EV_UPLIFT0 + k] = m if load > 0.0 else -abs(m) - 1.0
+        g[EV_SEAT_LIFT] = -load
         g[EV_SEAT_SLIP] = seated_slide_drive(S, y, aX, aY, P[P_M], P[P_I], P[P_G], P[P_MU0])
     elif mode == FLIGHT:
         accelerations(mode, S[0], sigma, y, aX, aY, P, ydot)

@@ -95,10 +95,11 @@ class _Run:
             self.rows.append(self.buf[: self.n_buf].copy())
         self.n_buf = 0
 
-    def forces(self, mode, pivot, sigma, y, t):
+    def forces(self, mode, pivot, sigma, y, t, ydot=None):
+        """Contact force ``(lam_n, lam_t)`` of a state; its rates go to ``ydot``."""
         aX, aY = self.acc(t)
-        yd = np.empty(NY)
-        return accelerations(mode, self.S[pivot], sigma, y, aX, aY, self.P, yd)
+        ydot = np.empty(NY) if ydot is None else ydot
+        return accelerations(mode, self.S[pivot], sigma, y, aX, aY, self.P, ydot)
 
     def event_vector(self, mode, pivot, sigma, y, t):
         aX, aY = self.acc(t)
@@ -107,8 +108,21 @@ class _Run:
         return g
 
     # --- mode set-up ---------------------------------------------------------
+    @staticmethod
+    def opened(y):
+        """The state with no closed site: the contact parameters lose meaning."""
+        y = y.copy()
+        y[3:5] = 0.0
+        y[NQ + 3 : NQ + 5] = 0.0
+        return y
+
     def close_on(self, k, y, t):
-        """Mode of a body that has just closed site k with zero slip velocity."""
+        """Mode of a body that has just closed site k with zero slip velocity.
+
+        Stick if the static cone holds the sticking solution, otherwise slip
+        against it (logged as a slip onset); free flight if a unilateral
+        pivot would pull.
+        """
         y = y.copy()
         gap, s1, s2, _, _ = closest_contact(self.S[k], y[0], y[1], y[2])
         y[3] = s1 if int(self.S[k][0]) != 0 else 0.0
@@ -116,11 +130,10 @@ class _Run:
         kn.project(STICK, k, y, self.P, self.S)
         lam_n, lam_t = self.forces(STICK, k, 0.0, y, t)
         if lam_n < 0.0 and not self.model.bilateral:
-            y[3:5] = 0.0
-            y[NQ + 3 : NQ + 5] = 0.0
-            return FLIGHT, k, 0.0, y
+            return FLIGHT, k, 0.0, self.opened(y)
         if not self.model.slide or sticks(lam_n, lam_t, self.model.mu0):
             return STICK, k, 0.0, y
+        self.events.append(Event(t, "slip-onset", self.site_name(k)))
         return SLIP, k, slip_direction(lam_t), y
 
     def initial(self, theta0, omega0, t0):
@@ -269,9 +282,8 @@ class _Run:
         """
         h = self.solver.first_step()
         if mode in (STICK, SLIP):
-            aX, aY = self.acc(t)
             yd = np.empty(NY)
-            accelerations(mode, self.S[pivot], sigma, y, aX, aY, self.P, yd)
+            self.forces(mode, pivot, sigma, y, t, yd)
             w, a = abs(y[NQ + 2]), abs(yd[NQ + 2])
             if w > 0.0 and a > 0.0:
                 h = min(h, max(0.25 * w / a, 1e-12))
@@ -308,19 +320,11 @@ class _Run:
                 self.enabled[EV_LAM_N] = False
                 return mode, pivot, sigma, y
             self.events.append(Event(t, "lift-off", self.site_name(pivot)))
-            y = y.copy()
-            y[3:5] = 0.0
-            y[NQ + 3 : NQ + 5] = 0.0
-            return FLIGHT, pivot, 0.0, y
-        if k in (EV_UPLIFT0, EV_UPLIFT0 + 1) and self.acc(t)[1] + self.model.g <= 1e-12 * self.model.g:
-            k = EV_SEAT_LIFT  # the moments vanish with the vertical load: the body leaves the base
+            return FLIGHT, pivot, 0.0, self.opened(y)
         if k in (EV_UPLIFT0, EV_UPLIFT0 + 1):
             j = k - EV_UPLIFT0
             self.events.append(Event(t, "uplift", self.site_name(j)))
-            new = self.close_on(j, y, t)
-            if new[0] == SLIP:
-                self.events.append(Event(t, "slip-onset", self.site_name(j)))
-            return new
+            return self.close_on(j, y, t)
         if k == EV_SEAT_LIFT:
             self.events.append(Event(t, "lift-off", None))
             return FLIGHT, 0, 0.0, y
@@ -330,10 +334,7 @@ class _Run:
             return SLIP, pivot, slip_direction(lam_t), y
         if k == EV_SLIP_END:
             self.events.append(Event(t, "slip-end", self.site_name(pivot)))
-            new = self.close_on(pivot, y, t)
-            if new[0] == SLIP:
-                self.events.append(Event(t, "slip-onset", self.site_name(pivot)))
-            return new
+            return self.close_on(pivot, y, t)
         j = k - EV_CONTACT0
         return self.impact(j, mode, pivot, y, t)
 
