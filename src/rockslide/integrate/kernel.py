@@ -218,6 +218,9 @@ def advance(
     aX, aY = exc_eval(t, ekind, epar, etab)
     _, _, vt_start = event_values(mode, pivot, sigma, y, aX, aY, P, S, enabled, g, yd)
     g_start = g.copy()
+    # the event functions need the rates of the state they test: those at a
+    # step's end are the first stage of the next step (explicit RK: c[0] = 0)
+    k0 = yd.copy()
     while True:
         if t >= t_end:
             return REACHED_END, t, h, n_buf, last_save, -1
@@ -225,11 +228,13 @@ def advance(
             return BUFFER_FULL, t, h, n_buf, last_save, -1
         h = min(h, max_step)
         last = False
-        if t + h >= t_end or t + 1.01 * h >= t_end:
+        if t + 1.01 * h >= t_end:
             h = t_end - t
             last = True
         # stages
-        for i in range(ns):
+        for m in range(NY):
+            K[0, m] = k0[m]
+        for i in range(1, ns):
             for m in range(NY):
                 acc = y[m]
                 for j in range(i):
@@ -290,6 +295,7 @@ def advance(
                 aX, aY = exc_eval(tn, ekind, epar, etab)
                 _, _, vt = event_values(mode, pivot, sigma, ynew, aX, aY, P, S, enabled, g, yd)
                 ths[j] = abs(ynew[2])
+                yd_end = yd.copy()
             vts[j] = vt
             for k in range(NEV):
                 G[j, k] = g[k]
@@ -331,6 +337,8 @@ def advance(
         for k in range(NEV):
             g_start[k] = G[nsamp - 1, k]
         vt_start = vts[nsamp - 1]
+        for m in range(NY):
+            k0[m] = yd_end[m]
         t = tn
         if save_dt >= 0.0 and (t - last_save >= save_dt or last):
             buf[n_buf, 0] = t

@@ -16,7 +16,8 @@ import numpy as np
 class ExplicitRK:
     """Explicit Runge-Kutta method given by its tableau.
 
-    Class attributes: ``A, b, c`` (Butcher tableau), ``e`` (error weights
+    Class attributes: ``A, b, c`` (Butcher tableau, explicit: ``c[0] = 0``
+    and ``A`` strictly lower triangular), ``e`` (error weights
     ``b - b_hat``, zeros for a fixed-step method), ``Pd`` (dense output:
     ``y(t0 + x h) = y0 + h sum_i K_i sum_j Pd[i, j] x^(j+1)``) and
     ``error_order`` (order of the embedded estimate).
