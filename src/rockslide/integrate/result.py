@@ -10,7 +10,7 @@ from numba import njit
 
 from ..contact.geometry import base_normal, profile_eval, rotate
 from ..dynamics.augmented import accelerations, contact_moment, slip_velocity
-from ..dynamics.state import MODE_NAMES, NQ, NY, P_ARM, SLIP, STICK
+from ..dynamics.state import FLIGHT, MODE_NAMES, NQ, NY, P_ARM, SLIP, STICK
 from ..excitation import exc_eval
 
 
@@ -60,7 +60,7 @@ def _forces(rows, P, S, ekind, epar, etab, paper, out):
             out[i, 5] = slip_velocity(site, y)
         else:
             for j in range(2, 6):
-                out[i, j] = math.nan if mode != 3 else 0.0
+                out[i, j] = 0.0 if mode == FLIGHT else math.nan  # seated: indeterminate
 
 
 @dataclass

@@ -60,8 +60,9 @@ class LocalExecutor:
             else:
                 method = "spawn"
             if method == "fork":
-                _warm()
-            self._pool = ProcessPoolExecutor(self.workers, mp_context=mp.get_context(method), initializer=_warm)
+                _warm()  # compiled once here, inherited by every worker
+            init = None if method == "fork" else _warm
+            self._pool = ProcessPoolExecutor(self.workers, mp_context=mp.get_context(method), initializer=init)
         return self._pool
 
     def map_unordered(self, fn, tasks):

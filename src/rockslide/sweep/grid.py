@@ -168,7 +168,7 @@ class MapResult:
         return [dict(t) for t in self.thresholds]
 
 
-def _first(values, rows, pred):
+def _first(rows, pred):
     for i, r in enumerate(rows):
         if pred(r):
             return i
@@ -210,14 +210,14 @@ def frequency_amplitude_map(spec: SweepSpec, executor=None, cache: dict | None =
         rows = [cache[key(f, a)] for a in amps]
         res = {"frequency": f}
         for which, pred in (("rocking", _rocks), ("overturning", _overturns)):
-            i = _first(amps, rows, pred)
+            i = _first(rows, pred)
             res[f"{which}_threshold"] = None if i is None else amps[i]
             res[f"{which}_lower"] = None if i is None or i == 0 else amps[i - 1]
             if i is not None and i > 0:
                 brackets[(f, which)] = [amps[i - 1], amps[i], pred]
         # safe islands: grid amplitudes above the first overturning one that do not overturn
         islands = []
-        io = _first(amps, rows, _overturns)
+        io = _first(rows, _overturns)
         if io is not None:
             start = None
             for j in range(io + 1, len(amps)):
