@@ -49,7 +49,7 @@ def _theta_with_excitation(ax, runs: dict):
     for i, (name, r) in enumerate(runs.items()):
         end = f", overturns at {r.t_overturn:.2f} s" if r.t_overturn else ""
         label = f"theta, {name}{end}" if name else f"theta{end}"
-        ax.plot(r.t, r.theta, color=f"C{i}", lw=1.5, label=label)
+        ax.plot(r.t, r.theta, color=f"C{i}", lw=1.5, ls=("-", "--", ":")[i % 3], label=label)
     ax.set_ylabel("angular displacement theta [rad]")
     ax.grid(alpha=0.3)
     ax2 = ax.twinx()
@@ -67,7 +67,8 @@ def _s1_by_site(ax, runs: dict, scale=1e3):
         for j, site in enumerate(sorted(set(r.pivot) - {""})):
             y = np.where(r.pivot == site, r.s1 * scale, np.nan)
             label = f"s1 at {site}, {name}" if name else f"s1 at {site}"
-            ax.plot(r.t, y, color=f"C{2 * i + j}", lw=1.3, ls="-" if j == 0 else "--", label=label)
+            # runs differ by line style, so that identical runs still show both
+            ax.plot(r.t, y, color=f"C{2 * i + j}", lw=1.3, ls=("-", "--", ":")[i % 3], label=label)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
 
