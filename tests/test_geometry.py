@@ -94,11 +94,11 @@ def test_rolling_row_is_the_tangential_material_velocity(rng):
 
 
 def test_profiles_points_and_derivatives():
-    ux, uy, dux, duy, ddux, dduy = profile_eval(2, np.array([1.0, 2.0, 0.5, 0, 0, 0]), math.pi / 2)
+    ux, uy, dux, duy, ddux, dduy = profile_eval(np.array([2.0, 1.0, 2.0, 0.5, 0, 0, 0]), 1, math.pi / 2)
     assert (ux, uy) == pytest.approx((1.0, 2.5))
     assert (dux, duy) == pytest.approx((-0.5, 0.0))
     assert (ddux, dduy) == pytest.approx((0.0, -0.5))
-    ux, uy, dux, duy, _, _ = profile_eval(1, np.array([1.0, 2.0, 0.6, 0.8, 0, 0]), 2.0)
+    ux, uy, dux, duy, _, _ = profile_eval(np.array([1.0, 1.0, 2.0, 0.6, 0.8, 0, 0]), 1, 2.0)
     assert (ux, uy, dux, duy) == pytest.approx((2.2, 3.6, 0.6, 0.8))
 
 

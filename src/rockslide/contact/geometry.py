@@ -35,6 +35,8 @@ ARC = 2
 # Layout of one packed site row: [body kind, body par x6, base kind, base par x6,
 # body face extent lo, hi] (the extent bounds s1 of a body LINE; +-inf otherwise).
 SITE_WIDTH = 16
+#: offsets of the body's and the base's profile parameters in a site row
+BODY, BASE = 1, 8
 EXT_LO, EXT_HI = 14, 15
 # features of a site (packed as S[k, feature]): the profile, its low and high end corner
 FACE, CORNER_LO, CORNER_HI = 0, 1, 2
@@ -50,23 +52,31 @@ def rotate(theta, x, y):
 
 
 @njit(cache=True)
-def profile_eval(kind, par, s):
-    """Point, first and second derivative of a profile at parameter ``s``."""
+def profile_eval(site, off, s):
+    """Point, first and second derivative of a profile at parameter ``s``.
+
+    ``off``: ``BODY`` or ``BASE``, the offset of the profile's parameters in
+    the packed site row (its kind is at ``off - 1``).  The row is indexed,
+    never sliced: the hot loop then creates no array views.
+    """
+    kind = int(site[off - 1])
     if kind == POINT:
-        return par[0], par[1], 0.0, 0.0, 0.0, 0.0
+        return site[off], site[off + 1], 0.0, 0.0, 0.0, 0.0
     if kind == LINE:
-        return par[0] + s * par[2], par[1] + s * par[3], par[2], par[3], 0.0, 0.0
+        tx = site[off + 2]
+        ty = site[off + 3]
+        return site[off] + s * tx, site[off + 1] + s * ty, tx, ty, 0.0, 0.0
     c = math.cos(s)
     sn = math.sin(s)
-    r = par[2]
-    return par[0] + r * c, par[1] + r * sn, -r * sn, r * c, -r * c, -r * sn
+    r = site[off + 2]
+    return site[off] + r * c, site[off + 1] + r * sn, -r * sn, r * c, -r * c, -r * sn
 
 
 @njit(cache=True)
-def body_tangent(kind, par, s):
-    """Unit tangent of a body profile (body frame) and its two derivatives."""
-    if kind == LINE:
-        return par[2], par[3], 0.0, 0.0, 0.0, 0.0
+def body_tangent(site, s):
+    """Unit tangent of the body profile (body frame) and its two derivatives."""
+    if int(site[0]) == LINE:
+        return site[BODY + 2], site[BODY + 3], 0.0, 0.0, 0.0, 0.0
     # ARC: tangent turned +90 deg gives the inward normal -(cos s, sin s)
     c = math.cos(s)
     sn = math.sin(s)
@@ -74,10 +84,10 @@ def body_tangent(kind, par, s):
 
 
 @njit(cache=True)
-def base_normal(kind, par, s):
-    """Outward unit normal of a base profile (base frame) and its derivatives."""
-    if kind == LINE:
-        return -par[3], par[2], 0.0, 0.0, 0.0, 0.0
+def base_normal(site, s):
+    """Outward unit normal of the base profile (base frame) and its derivatives."""
+    if int(site[BASE - 1]) == LINE:
+        return -site[BASE + 3], site[BASE + 2], 0.0, 0.0, 0.0, 0.0
     c = math.cos(s)
     sn = math.sin(s)
     return c, sn, -sn, c, -c, -sn
@@ -105,62 +115,60 @@ def closest_contact(site, X, Y, theta):
     Profiles are convex, so the nearest points are found in closed form.
     """
     bk = int(site[0])
-    bp = site[1:7]
     rk = int(site[7])
-    rp = site[8:14]
     if bk == POINT:
-        px, py = rotate(theta, bp[0], bp[1])
+        px, py = rotate(theta, site[1], site[2])
         px += X
         py += Y
         if rk == LINE:
-            nx, ny = -rp[3], rp[2]
-            dx = px - rp[0]
-            dy = py - rp[1]
-            return dx * nx + dy * ny, 0.0, dx * rp[2] + dy * rp[3], nx, ny
-        dx = px - rp[0]
-        dy = py - rp[1]
+            nx, ny = -site[11], site[10]
+            dx = px - site[8]
+            dy = py - site[9]
+            return dx * nx + dy * ny, 0.0, dx * site[10] + dy * site[11], nx, ny
+        dx = px - site[8]
+        dy = py - site[9]
         d = math.hypot(dx, dy)
-        return d - rp[2], 0.0, math.atan2(dy, dx), dx / d, dy / d
+        return d - site[10], 0.0, math.atan2(dy, dx), dx / d, dy / d
     if bk == LINE:
         # body line on base arc: the nearest arc point is where the arc's
         # outward normal equals the line's inward normal
-        tx, ty = rotate(theta, bp[2], bp[3])
+        tx, ty = rotate(theta, site[3], site[4])
         nx, ny = -ty, tx
-        px, py = rotate(theta, bp[0], bp[1])
+        px, py = rotate(theta, site[1], site[2])
         px += X
         py += Y
-        bx = rp[0] + rp[2] * nx
-        by = rp[1] + rp[2] * ny
+        bx = site[8] + site[10] * nx
+        by = site[9] + site[10] * ny
         gap = (px - bx) * nx + (py - by) * ny
         s1 = (bx - px) * tx + (by - py) * ty
         return gap, s1, math.atan2(ny, nx), nx, ny
     # body arc (rounded corner) of radius R centred at cw
-    cx, cy = rotate(theta, bp[0], bp[1])
+    cx, cy = rotate(theta, site[1], site[2])
     cx += X
     cy += Y
-    R = bp[2]
+    R = site[3]
     if rk == LINE:
-        nx, ny = -rp[3], rp[2]
-        dx = cx - rp[0]
-        dy = cy - rp[1]
+        nx, ny = -site[11], site[10]
+        dx = cx - site[8]
+        dy = cy - site[9]
         gap = dx * nx + dy * ny - R
         # body point = cw - R n; in the body frame its direction is -A^T n
         ux, uy = rotate(-theta, -nx, -ny)
-        s2 = (cx - R * nx - rp[0]) * rp[2] + (cy - R * ny - rp[1]) * rp[3]
+        s2 = (cx - R * nx - site[8]) * site[10] + (cy - R * ny - site[9]) * site[11]
         return gap, math.atan2(uy, ux), s2, nx, ny
-    dx = cx - rp[0]
-    dy = cy - rp[1]
+    dx = cx - site[8]
+    dy = cy - site[9]
     d = math.hypot(dx, dy)
     nx = dx / d
     ny = dy / d
     ux, uy = rotate(-theta, -nx, -ny)
-    return d - R - rp[2], math.atan2(uy, ux), math.atan2(ny, nx), nx, ny
+    return d - R - site[10], math.atan2(uy, ux), math.atan2(ny, nx), nx, ny
 
 
 @njit(cache=True)
 def body_point(site, X, Y, theta, s1):
     """Body contact point ``r^w = r_G + A (rho' + u^w(s1))`` and ``A u``."""
-    ux, uy, _, _, _, _ = profile_eval(int(site[0]), site[1:7], s1)
+    ux, uy, _, _, _, _ = profile_eval(site, BODY, s1)
     ax, ay = rotate(theta, ux, uy)
     return X + ax, Y + ay, ax, ay
 

@@ -24,9 +24,13 @@ point at the contact has no velocity along the common tangent ``t``,
 differentiated once: ``B q'' = gamma_roll``.
 """
 
+import math
+
+import numpy as np
 from numba import njit
 
-from .geometry import POINT, base_normal, body_tangent, has_tangency, profile_eval, rotate
+from ..dynamics.state import NQ, NY
+from .geometry import BASE, BODY, POINT, base_normal, body_tangent, has_tangency, n_params, profile_eval
 
 
 @njit(cache=True)
@@ -35,66 +39,73 @@ def n_rows(site):
     return 3 if has_tangency(site) else 2
 
 
-@njit(cache=True)
-def constraint_terms(site, q, s, qd, sd, C, Cq, Cs, gam):
-    """Fill ``C`` (nr), ``Cq`` (nr x 3), ``Cs`` (nr x np) and ``gamma`` (nr).
+# columns of a site's block of constraint terms J[k] (3 rows): Cq, Cs, gamma, C
+J_Q, J_S, J_G, J_C = 0, 3, 5, 6
+J_WIDTH = 7
 
-    ``s`` and ``sd`` always hold ``(s1, s2)`` and their rates; for a body
-    point ``s1`` is ignored and ``Cs`` has the single column of ``s2``.
+
+@njit(cache=True)
+def constraint_rows(site, y, i0, J, k):
+    """Fill ``J[k]`` with ``Cq`` (nr x 3), ``Cs`` (nr x np), ``gamma`` and ``C`` of a closed site.
+
+    The pose, the contact parameters ``(s1, s2)`` (at ``y[i0]``) and their
+    rates are read from the state ``y``; for a body point ``s1`` is ignored
+    and ``Cs`` has the single column of ``s2``.  Nothing is sliced or
+    allocated (the hot loop calls this at every right-hand side).
     """
     bk = int(site[0])
     rk = int(site[7])
-    bp = site[1:7]
-    rp = site[8:14]
-    th = q[2]
-    thd = qd[2]
-    s1 = s[0]
-    s2 = s[1]
-    s1d = sd[0]
-    s2d = sd[1]
-    ux, uy, dux, duy, ddux, dduy = profile_eval(bk, bp, s1)
-    vx, vy, dvx, dvy, ddvx, ddvy = profile_eval(rk, rp, s2)
-    Aux, Auy = rotate(th, ux, uy)
-    Adux, Aduy = rotate(th, dux, duy)
-    Addux, Adduy = rotate(th, ddux, dduy)
+    th = y[2]
+    thd = y[NQ + 2]
+    s1 = y[i0]
+    s2 = y[i0 + 1]
+    s1d = y[NQ + i0]
+    s2d = y[NQ + i0 + 1]
+    c = math.cos(th)
+    sn = math.sin(th)
+    ux, uy, dux, duy, ddux, dduy = profile_eval(site, BODY, s1)
+    vx, vy, dvx, dvy, ddvx, ddvy = profile_eval(site, BASE, s2)
+    Aux, Auy = c * ux - sn * uy, sn * ux + c * uy
+    Adux, Aduy = c * dux - sn * duy, sn * dux + c * duy
+    Addux, Adduy = c * ddux - sn * dduy, sn * ddux + c * dduy
     # position rows
-    C[0] = q[0] + Aux - vx
-    C[1] = q[1] + Auy - vy
-    Cq[0, 0] = 1.0
-    Cq[0, 1] = 0.0
-    Cq[0, 2] = -Auy
-    Cq[1, 0] = 0.0
-    Cq[1, 1] = 1.0
-    Cq[1, 2] = Aux
+    J[k, 0, J_C] = y[0] + Aux - vx
+    J[k, 1, J_C] = y[1] + Auy - vy
+    J[k, 0, J_Q] = 1.0
+    J[k, 0, J_Q + 1] = 0.0
+    J[k, 0, J_Q + 2] = -Auy
+    J[k, 1, J_Q] = 0.0
+    J[k, 1, J_Q + 1] = 1.0
+    J[k, 1, J_Q + 2] = Aux
     smooth = bk != POINT
     if smooth:
-        Cs[0, 0] = Adux
-        Cs[1, 0] = Aduy
-        Cs[0, 1] = -dvx
-        Cs[1, 1] = -dvy
+        J[k, 0, J_S] = Adux
+        J[k, 1, J_S] = Aduy
+        J[k, 0, J_S + 1] = -dvx
+        J[k, 1, J_S + 1] = -dvy
     else:
-        Cs[0, 0] = -dvx
-        Cs[1, 0] = -dvy
+        J[k, 0, J_S] = -dvx
+        J[k, 1, J_S] = -dvy
     # quadratic terms of r^w'' - r^r'':
     # -thd^2 A u + 2 thd s1d A J du + s1d^2 A ddu - s2d^2 ddv
     qx = -thd * thd * Aux + 2.0 * thd * s1d * (-Aduy) + s1d * s1d * Addux - s2d * s2d * ddvx
     qy = -thd * thd * Auy + 2.0 * thd * s1d * Adux + s1d * s1d * Adduy - s2d * s2d * ddvy
-    gam[0] = -qx
-    gam[1] = -qy
+    J[k, 0, J_G] = -qx
+    J[k, 1, J_G] = -qy
     if smooth and rk != POINT:
-        tx, ty, dtx, dty, ddtx, ddty = body_tangent(bk, bp, s1)
-        nx, ny, dnx, dny, ddnx, ddny = base_normal(rk, rp, s2)
-        Tx, Ty = rotate(th, tx, ty)  # A t
+        tx, ty, dtx, dty, ddtx, ddty = body_tangent(site, s1)
+        nx, ny, dnx, dny, ddnx, ddny = base_normal(site, s2)
+        Tx, Ty = c * tx - sn * ty, sn * tx + c * ty  # A t
         TJx, TJy = -Ty, Tx  # A J t
-        Tsx, Tsy = rotate(th, dtx, dty)  # A t'
+        Tsx, Tsy = c * dtx - sn * dty, sn * dtx + c * dty  # A t'
         TsJx, TsJy = -Tsy, Tsx  # A J t'
-        Tssx, Tssy = rotate(th, ddtx, ddty)  # A t''
-        C[2] = Tx * nx + Ty * ny
-        Cq[2, 0] = 0.0
-        Cq[2, 1] = 0.0
-        Cq[2, 2] = TJx * nx + TJy * ny
-        Cs[2, 0] = Tsx * nx + Tsy * ny
-        Cs[2, 1] = Tx * dnx + Ty * dny
+        Tssx, Tssy = c * ddtx - sn * ddty, sn * ddtx + c * ddty  # A t''
+        J[k, 2, J_C] = Tx * nx + Ty * ny
+        J[k, 2, J_Q] = 0.0
+        J[k, 2, J_Q + 1] = 0.0
+        J[k, 2, J_Q + 2] = TJx * nx + TJy * ny
+        J[k, 2, J_S] = Tsx * nx + Tsy * ny
+        J[k, 2, J_S + 1] = Tx * dnx + Ty * dny
         quad = (
             -thd * thd * (Tx * nx + Ty * ny)
             + 2.0 * thd * s1d * (TsJx * nx + TsJy * ny)
@@ -103,31 +114,66 @@ def constraint_terms(site, q, s, qd, sd, C, Cq, Cs, gam):
             + 2.0 * s1d * s2d * (Tsx * dnx + Tsy * dny)
             + s2d * s2d * (Tx * ddnx + Ty * ddny)
         )
-        gam[2] = -quad
+        J[k, 2, J_G] = -quad
+
+
+@njit(cache=True)
+def rolling_row(site, y, i0):
+    """Rolling row ``B`` of a sticking site and ``gamma_roll``: ``(B0, B1, B2, gamma_roll)``."""
+    th = y[2]
+    thd = y[NQ + 2]
+    c = math.cos(th)
+    sn = math.sin(th)
+    ux, uy, dux, duy, _, _ = profile_eval(site, BODY, y[i0])
+    Aux, Auy = c * ux - sn * uy, sn * ux + c * uy
+    Adux, Aduy = c * dux - sn * duy, sn * dux + c * duy
+    if int(site[0]) == POINT:
+        Adux = 0.0
+        Aduy = 0.0
+    nx, ny, dnx, dny, _, _ = base_normal(site, y[i0 + 1])
+    tx, ty = ny, -nx
+    dtx, dty = dny, -dnx
+    vx = y[NQ] - thd * Auy
+    vy = y[NQ + 1] + thd * Aux
+    # d/dt of A J u = -thd A u + s1d A J du
+    wx = -thd * Aux - y[NQ + i0] * Aduy
+    wy = -thd * Auy + y[NQ + i0] * Adux
+    groll = -((dtx * vx + dty * vy) * y[NQ + i0 + 1] + (tx * wx + ty * wy) * thd)
+    return tx, ty, -tx * Auy + ty * Aux, groll
+
+
+@njit(cache=True)
+def _as_state(q, s, qd, sd):
+    y = np.zeros(NY)
+    for j in range(3):
+        y[j] = q[j]
+        y[NQ + j] = qd[j]
+    for j in range(2):
+        y[3 + j] = s[j]
+        y[NQ + 3 + j] = sd[j]
+    return y
+
+
+@njit(cache=True)
+def constraint_terms(site, q, s, qd, sd, C, Cq, Cs, gam):
+    """Fill ``C`` (nr), ``Cq`` (nr x 3), ``Cs`` (nr x np) and ``gamma`` (nr) (see :func:`constraint_rows`).
+
+    ``s`` and ``sd`` always hold ``(s1, s2)`` and their rates.
+    """
+    J = np.empty((1, 3, J_WIDTH))
+    constraint_rows(site, _as_state(q, s, qd, sd), 3, J, 0)
+    nr = n_rows(site)
+    for r in range(nr):
+        C[r] = J[0, r, J_C]
+        gam[r] = J[0, r, J_G]
+        for j in range(3):
+            Cq[r, j] = J[0, r, J_Q + j]
+        for j in range(n_params(site)):
+            Cs[r, j] = J[0, r, J_S + j]
 
 
 @njit(cache=True)
 def rolling_terms(site, q, s, qd, sd, B):
-    """Rolling row ``B`` (3) of a sticking site; returns ``gamma_roll``."""
-    bk = int(site[0])
-    rk = int(site[7])
-    th = q[2]
-    thd = qd[2]
-    ux, uy, dux, duy, _, _ = profile_eval(bk, site[1:7], s[0])
-    Aux, Auy = rotate(th, ux, uy)
-    Adux, Aduy = rotate(th, dux, duy)
-    if bk == POINT:
-        Adux = 0.0
-        Aduy = 0.0
-    nx, ny, dnx, dny, _, _ = base_normal(rk, site[8:14], s[1])
-    tx, ty = ny, -nx
-    dtx, dty = dny, -dnx
-    B[0] = tx
-    B[1] = ty
-    B[2] = -tx * Auy + ty * Aux
-    vx = qd[0] - thd * Auy
-    vy = qd[1] + thd * Aux
-    # d/dt of A J u = -thd A u + s1d A J du
-    wx = -thd * Aux - sd[0] * Aduy
-    wy = -thd * Auy + sd[0] * Adux
-    return -((dtx * vx + dty * vy) * sd[1] + (tx * wx + ty * wy) * thd)
+    """Rolling row ``B`` (3) of a sticking site; returns ``gamma_roll`` (see :func:`rolling_row`)."""
+    B[0], B[1], B[2], groll = rolling_row(site, _as_state(q, s, qd, sd), 3)
+    return groll

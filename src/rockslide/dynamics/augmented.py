@@ -27,6 +27,10 @@ block row, and the matrix is no longer symmetric.
 ``M = diag(M, M, I)``, ``F = (-M a_X, -M (g + a_Y), 0)``: gravity and the
 d'Alembert force of the base acceleration, written in the base frame.
 
+This dense solve is the reference; the integrator evaluates the same
+solution by elimination (:mod:`rockslide.dynamics.reduced`), and the rates
+of a state are filled in :mod:`rockslide.dynamics.rates`.
+
 Physical assumptions made here: rigid body and rigid base; point contact
 at each site; Coulomb friction with a static coefficient ``mu0`` for stick
 and a dynamic ``mu`` for slip; the tangency multiplier ``lam_k[2]`` vanishes
@@ -35,18 +39,13 @@ contact force.  Both sites sticking is the seated body (no motion; its
 contact forces are statically indeterminate and reported as NaN).
 """
 
-import math
-
 import numpy as np
 from numba import njit
 
-from ..contact.geometry import base_normal, material_velocity, n_params, profile_eval, rotate
+from ..contact.geometry import BODY, base_normal, material_velocity, n_params, profile_eval, rotate
 from ..contact.jacobians import constraint_terms, n_rows, rolling_terms
 from .linalg import solve_small
-from .state import (
-    FLIGHT, IDF, IDI, ISLIP, IW, NQ, NSITE, NY, OPEN, P_G, P_I, P_M, P_MU, ROCK_SLIP, SEATED,
-    SLIP, STICK, holds_pull, mode_of, s_index,
-)  # fmt: skip
+from .state import NQ, NSITE, OPEN, P_G, P_I, P_M, P_MU, ROCK_SLIP, SLIP, STICK, holds_pull, mode_of, s_index
 
 NMAX = 15
 # columns of the layout table filled by assemble: per site
@@ -134,7 +133,7 @@ def assemble(cs, sig, sn, feat, y, aX, aY, P, S, Amat, rhs, lay):
                 Amat[it, j] = B[j]
             rhs[it] = groll
         else:
-            nx, ny, _, _, _, _ = base_normal(int(site[7]), site[8:14], s[1])
+            nx, ny, _, _, _, _ = base_normal(site, s[1])
             f = P[P_MU] * sig[k] * sn[k]
             for j in range(3):
                 Amat[j, il] += f * B[j] * nx
@@ -147,7 +146,7 @@ def slip_velocity(site, y, k):
     """Tangential velocity of the body's material point at closed site k."""
     i0 = s_index(k)
     vx, vy = material_velocity(site, y[0], y[1], y[2], y[i0], y[NQ], y[NQ + 1], y[NQ + 2])
-    nx, ny, _, _, _, _ = base_normal(int(site[7]), site[8:14], y[i0 + 1])
+    nx, ny, _, _, _, _ = base_normal(site, y[i0 + 1])
     return vx * ny - vy * nx
 
 
@@ -162,7 +161,7 @@ def _solve_into(cs, sig, sn, feat, y, aX, aY, P, S, lay, lam, Amat, rhs):
             continue
         site = S[k, feat[k]]
         il = lay[k, L_LAM]
-        nx, ny, _, _, _, _ = base_normal(int(site[7]), site[8:14], y[s_index(k) + 1])
+        nx, ny, _, _, _, _ = base_normal(site, y[s_index(k) + 1])
         lam[k, 0] = nx * z[il] + ny * z[il + 1]
         if cs[k] == STICK:
             lam[k, 1] = z[lay[k, L_T]]
@@ -194,83 +193,12 @@ def contact_solve(cs, sig, sn, feat, y, aX, aY, P, S, lay, lam, Amat, rhs):
 
 
 @njit(cache=True)
-def accelerations(cs, sig, feat, y, aX, aY, P, S, ydot, lam):
-    """Fill ``ydot`` for the site states ``cs``; ``lam[k] = (lam_n, lam_t)``.
-
-    For the seated body the contact forces are statically indeterminate
-    and NaN is returned in ``lam``.  Also fills the rates of the running
-    integrals: the power of the d'Alembert force, the friction dissipation
-    ``-sum f_T,k v_t,k`` and the slip speed (the mean over the sliding sites).
-    """
-    for i in range(NQ):
-        ydot[i] = y[NQ + i]
-        ydot[NQ + i] = 0.0
-    ydot[IDI] = 0.0
-    ydot[IDF] = 0.0
-    ydot[ISLIP] = 0.0
-    mode, _ = mode_of(cs)
-    if mode == SEATED:
-        for i in range(NY):
-            ydot[i] = 0.0
-        for k in range(NSITE):
-            lam[k, 0] = math.nan
-            lam[k, 1] = math.nan
-        return
-    M = P[P_M]
-    if mode == FLIGHT:
-        for i in range(3, NQ):
-            ydot[i] = 0.0
-        ydot[NQ] = -aX
-        ydot[NQ + 1] = -(P[P_G] + aY)
-        ydot[NQ + 2] = 0.0
-        ydot[IW] = -M * (aX * y[NQ] + aY * y[NQ + 1])
-        for k in range(NSITE):
-            lam[k, 0] = 0.0
-            lam[k, 1] = 0.0
-        return
-    Amat = np.empty((NMAX, NMAX))
-    rhs = np.empty(NMAX)
-    lay = np.empty((NSITE, 5), dtype=np.int64)
-    sn = np.ones(NSITE)
-    z = contact_solve(cs, sig, sn, feat, y, aX, aY, P, S, lay, lam, Amat, rhs)
-    for j in range(3):
-        ydot[NQ + j] = z[j]
-    diss = 0.0
-    slip = 0.0
-    n_slip = 0
-    for k in range(NSITE):
-        i0 = s_index(k)
-        if cs[k] == OPEN:
-            ydot[i0] = 0.0
-            ydot[i0 + 1] = 0.0
-            continue
-        js = lay[k, L_S]
-        if lay[k, L_NS] == 2:
-            ydot[NQ + i0] = z[js]
-            ydot[NQ + i0 + 1] = z[js + 1]
-        else:
-            ydot[i0] = 0.0
-            ydot[NQ + i0] = 0.0
-            ydot[NQ + i0 + 1] = z[js]
-        if cs[k] == SLIP:
-            vt = slip_velocity(S[k, feat[k]], y, k)
-            diss -= lam[k, 1] * vt
-            # along the slip direction: equal to |v_t| while it slides, and smooth
-            # through the slip end (the dense output at the event stays exact)
-            slip += sig[k] * vt
-            n_slip += 1
-    ydot[IW] = -M * (aX * y[NQ] + aY * y[NQ + 1])
-    ydot[IDF] = diss
-    ydot[ISLIP] = slip / n_slip if n_slip else 0.0
-
-
-@njit(cache=True)
 def contact_moment(site, y, k, lam_n, lam_t):
     """Moment about G of the contact force at site k, ``(r^w - r_G) x F_contact``."""
     i0 = s_index(k)
-    ux, uy, _, _, _, _ = profile_eval(int(site[0]), site[1:7], y[i0])
+    ux, uy, _, _, _, _ = profile_eval(site, BODY, y[i0])
     ax, ay = rotate(y[2], ux, uy)
-    nx, ny, _, _, _, _ = base_normal(int(site[7]), site[8:14], y[i0 + 1])
+    nx, ny, _, _, _, _ = base_normal(site, y[i0 + 1])
     fx = lam_n * nx + lam_t * ny
     fy = lam_n * ny - lam_t * nx
     return ax * fy - ay * fx

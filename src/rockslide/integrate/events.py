@@ -24,7 +24,9 @@ Pure pieces, each tested on its own:
 * :func:`crossed` - the sign test between two samples;
 * :func:`first_crossing` - the first sub-interval of a step with a sign
   change, and which events change sign there;
-* :func:`bracketed_root` - the root of a bracketed event on the dense output;
+* :func:`bracketed_root` - the root of a bracketed event on the dense output
+  (Brent, as the reverse-communication steps :func:`brent_start`,
+  :func:`brent_propose`, :func:`brent_result`);
 * :func:`first_event` - the earliest root among the crossing events.
 """
 
@@ -35,7 +37,8 @@ from numba import njit
 
 from ..contact.friction import seated_slide_drive
 from ..contact.geometry import CORNER_HI, EXT_HI, EXT_LO, FACE, LINE, body_point, closest_contact, nearest_feature
-from ..dynamics.augmented import accelerations, slip_velocity
+from ..dynamics.augmented import slip_velocity
+from ..dynamics.rates import accelerations
 from ..dynamics.state import (
     FLIGHT, NSITE, OPEN, P_FALL_ANGLE, P_G, P_I, P_M, P_MU0, P_ROCK, P_SIDE0, P_SLIDE, SEATED, STICK,
     holds_pull, mode_of, s_index,
@@ -105,62 +108,97 @@ def first_crossing(G, armed):
     return -1, mask
 
 
-def bracketed_root(g, args, ta, tb, ga, gb, xtol):
-    """Root of ``g(t, args)`` in ``[ta, tb]`` with ``ga < 0 <= gb`` (Brent).
+# slots of the Brent iteration state (see brent_start)
+BS_A, BS_FA, BS_B, BS_FB, BS_C, BS_FC, BS_D, BS_E = range(8)
+#: iterations of the bracketed root search (Brent converges in far fewer)
+BRENT_MAX_ITER = 200
 
-    Plain Python over a compiled ``g``: it runs once per located event, and
-    a compiled function taking a compiled function cannot be cached.
 
-    Returns a time within ``xtol`` of the root at which ``g >= 0``, so the
-    located state lies on the event side of the switch.  A root exactly at
-    ``tb`` is returned as ``tb``.
+@njit(cache=True)
+def brent_start(ta, tb, ga, gb):
+    """Iteration state of Brent's method on a bracket ``ga < 0 <= gb``."""
+    st = np.empty(8)
+    st[BS_A], st[BS_FA] = ta, ga
+    st[BS_B], st[BS_FB] = tb, gb
+    st[BS_C], st[BS_FC] = ta, ga
+    st[BS_D] = st[BS_E] = tb - ta
+    return st
+
+
+@njit(cache=True)
+def brent_propose(st, xtol):
+    """One Brent step: ``(True, b)`` when converged, else ``(False, t)`` with the next point.
+
+    The caller evaluates ``g(t)`` and stores it in ``st[BS_FB]`` (reverse
+    communication: the search itself never calls ``g``, so the same code
+    serves compiled event functions and plain Python ones).
     """
-    a, fa = ta, ga
-    b, fb = tb, gb
-    c, fc = a, fa
-    d = e = b - a
-    for _ in range(200):
-        if (fb >= 0.0) == (fc >= 0.0):
-            c, fc = a, fa
-            d = e = b - a
-        if abs(fc) < abs(fb):
-            a, fa = b, fb
-            b, fb = c, fc
-            c, fc = a, fa
-        tol = 4.4e-16 * abs(b) + 0.5 * xtol
-        m = 0.5 * (c - b)
-        if abs(m) <= tol or fb == 0.0:
-            break
-        if abs(e) >= tol and abs(fa) > abs(fb):
-            s = fb / fa
-            if a == c:
-                p = 2.0 * m * s
-                qq = 1.0 - s
-            else:
-                qq = fa / fc
-                r = fb / fc
-                p = s * (2.0 * m * qq * (qq - r) - (b - a) * (r - 1.0))
-                qq = (qq - 1.0) * (r - 1.0) * (s - 1.0)
-            if p > 0.0:
-                qq = -qq
-            else:
-                p = -p
-            if 2.0 * p < min(3.0 * m * qq - abs(tol * qq), abs(e * qq)):
-                e = d
-                d = p / qq
-            else:
-                d = m
-                e = m
+    a, fa, b, fb, c, fc, d, e = st[0], st[1], st[2], st[3], st[4], st[5], st[6], st[7]
+    if (fb >= 0.0) == (fc >= 0.0):
+        c, fc = a, fa
+        d = e = b - a
+    if abs(fc) < abs(fb):
+        a, fa = b, fb
+        b, fb = c, fc
+        c, fc = a, fa
+    tol = 4.4e-16 * abs(b) + 0.5 * xtol
+    m = 0.5 * (c - b)
+    if abs(m) <= tol or fb == 0.0:
+        st[0], st[1], st[2], st[3], st[4], st[5], st[6], st[7] = a, fa, b, fb, c, fc, d, e
+        return True, b
+    if abs(e) >= tol and abs(fa) > abs(fb):
+        s = fb / fa
+        if a == c:
+            p = 2.0 * m * s
+            qq = 1.0 - s
+        else:
+            qq = fa / fc
+            r = fb / fc
+            p = s * (2.0 * m * qq * (qq - r) - (b - a) * (r - 1.0))
+            qq = (qq - 1.0) * (r - 1.0) * (s - 1.0)
+        if p > 0.0:
+            qq = -qq
+        else:
+            p = -p
+        if 2.0 * p < min(3.0 * m * qq - abs(tol * qq), abs(e * qq)):
+            e = d
+            d = p / qq
         else:
             d = m
             e = m
-        a, fa = b, fb
-        if abs(d) > tol:
-            b += d
-        else:
-            b += tol if m > 0.0 else -tol
-        fb = g(b, args)
-    return b if fb >= 0.0 else c
+    else:
+        d = m
+        e = m
+    a, fa = b, fb
+    if abs(d) > tol:
+        b += d
+    else:
+        b += tol if m > 0.0 else -tol
+    st[0], st[1], st[2], st[3], st[4], st[5], st[6], st[7] = a, fa, b, fb, c, fc, d, e
+    return False, b
+
+
+@njit(cache=True)
+def brent_result(st):
+    """The located time: the last point, or the bracket's other end, whichever has ``g >= 0``."""
+    return st[BS_B] if st[BS_FB] >= 0.0 else st[BS_C]
+
+
+def bracketed_root(g, args, ta, tb, ga, gb, xtol):
+    """Root of ``g(t, args)`` in ``[ta, tb]`` with ``ga < 0 <= gb`` (Brent).
+
+    Returns a time within ``xtol`` of the root at which ``g >= 0``, so the
+    located state lies on the event side of the switch.  A root exactly at
+    ``tb`` is returned as ``tb``.  The integrator runs the same iteration
+    compiled (:func:`rockslide.integrate.kernel.locate_first`).
+    """
+    st = brent_start(ta, tb, ga, gb)
+    for _ in range(BRENT_MAX_ITER):
+        done, t = brent_propose(st, xtol)
+        if done:
+            break
+        st[BS_FB] = g(t, args)
+    return brent_result(st)
 
 
 @njit(cache=True)
@@ -206,8 +244,10 @@ def face_margin(S, k, feat, y):
 
 
 @njit(cache=True)
-def event_values(cs, sig, feat, y, aX, aY, P, S, enabled, g, ydot, lam):
+def event_values(cs, sig, feat, y, aX, aY, P, S, enabled, g, ydot, lam, wk):
     """Fill ``g`` (NEV) for the state ``y``; ``ydot`` and ``lam`` get its rates and forces.
+
+    ``wk``: work arrays (:func:`~rockslide.dynamics.reduced.new_work`).
 
     Events not defined in the state (or not enabled) get ``INACTIVE``.
     Returns the invariants of the state: ``(penetration, pull, cone)``, the
@@ -221,7 +261,7 @@ def event_values(cs, sig, feat, y, aX, aY, P, S, enabled, g, ydot, lam):
     pull = -math.inf
     cone = -math.inf
     mode, pivot = mode_of(cs)
-    accelerations(cs, sig, feat, y, aX, aY, P, S, ydot, lam)
+    accelerations(cs, sig, feat, y, aX, aY, P, S, ydot, lam, wk)
     if mode == SEATED:
         load = P[P_G] + aY
         for k in range(NSITE):

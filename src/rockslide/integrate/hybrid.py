@@ -21,7 +21,7 @@ from ..excitation import as_excitation
 from . import kernel as kn
 from .events import (
     EV_FACE, EV_FALL, EV_FRIC, EV_GAP, EV_LAMN, EV_OVERTURN, EV_ROCKING, EV_SEAT_LIFT, EV_SEAT_SLIP, EV_UPLIFT,
-    NEV, first_event,
+    NEV,
 )  # fmt: skip
 from ..contact.impact import V_PLASTIC
 from .modes import PEN_TOL, ContactState, Inconsistent, ModeChooser
@@ -54,7 +54,8 @@ class _Run:
             raise ParameterError("dt", solver.dt, f"a fixed step of at most {exc_step:.4g} s (1/16 of the excitation's period)")
         self.solver = solver
         self.ctl = solver.control(exc_step)
-        self.A, self.b, self.c, self.e, self.Pd = solver.tableau()
+        self.tab = solver.tableau()
+        self.frc = kn.Forcing(self.ekind, self.epar, self.etab, self.breaks, self.i_break)
         self.duration = duration
         self.save_dt = save_dt
         self.omega_rest = omega_rest
@@ -71,9 +72,8 @@ class _Run:
         self.touch_arm = np.ones(NSITE, dtype=np.bool_)
         self.events: list[Event] = []
         self.rows: list[np.ndarray] = []
-        self.buf = np.zeros((BUF_ROWS, kn.ROW_WIDTH))
-        self.n_buf = 0
         self.stats = np.zeros(kn.NSTATS)
+        self.rec = kn.Recorder(np.zeros((BUF_ROWS, kn.ROW_WIDTH)), save_dt, self.stats, np.zeros(2))
         self.stats[kn.ST_PEN] = self.stats[kn.ST_PULL] = self.stats[kn.ST_CONE] = -math.inf
         self.t_first_negative_lam_n = None
         self.t_static_limit = None
@@ -88,20 +88,23 @@ class _Run:
     def save(self, t, y, st: ContactState):
         if self.save_dt < 0:
             return
-        if self.n_buf >= self.buf.shape[0]:
+        buf, pos = self.rec.buf, self.rec.pos
+        if pos[kn.REC_N] >= buf.shape[0]:
             self.flush()
-        row = self.buf[self.n_buf]
+        row = buf[int(pos[kn.REC_N])]
         row[0] = t
         row[1 : 1 + NY] = y
         row[kn.COL_CS : kn.COL_CS + NSITE] = st.cs
         row[kn.COL_SIG : kn.COL_SIG + NSITE] = st.sig
         row[kn.COL_FEAT : kn.COL_FEAT + NSITE] = st.feat
-        self.n_buf += 1
+        pos[kn.REC_N] += 1
+        pos[kn.REC_LAST] = t
 
     def flush(self):
-        if self.n_buf:
-            self.rows.append(self.buf[: self.n_buf].copy())
-        self.n_buf = 0
+        n = int(self.rec.pos[kn.REC_N])
+        if n:
+            self.rows.append(self.rec.buf[:n].copy())
+        self.rec.pos[kn.REC_N] = 0
 
     def log(self, t, kind, site=None, **extra):
         self.events.append(Event(t, kind, None if site is None else self.site_name(site), **extra))
@@ -192,28 +195,21 @@ class _Run:
         except Inconsistent as exc:
             return "failed", str(exc), t
         h = self.solver.first_step()
-        y0 = np.empty(NY)
-        K = np.empty((len(self.b), NY))
-        G2 = np.empty((2, NEV))
-        tsub = np.empty(4)
-        cross = np.zeros(NEV, dtype=np.bool_)
+        br = kn.Bracket(
+            np.empty(NY), np.empty((len(self.tab.b), NY)), self.tab.Pd, np.empty((2, NEV)), np.empty(4),
+            np.zeros(NEV, dtype=np.bool_), self.ctl.n_sub,
+        )  # fmt: skip
         same_time = 0
         last_switch = -1.0
         self.save(t, y, st)
-        last_save = t
         if self.solver.adaptive:
             h = self.restart_step(st, y, t)
         while True:
             self.set_enabled(st)
             g0 = self.chooser.event_vector(st, y, t, self.enabled)
             armed = (g0 < 0.0) & self.enabled
-            code, t, h, self.n_buf, last_save, jc = kn.advance(
-                y, t, self.duration, h, st.cs, st.sig, st.feat, self.enabled, armed, self.touch_arm,
-                self.P, self.S, self.ekind, self.epar, self.etab, self.breaks, self.i_break,
-                self.A, self.b, self.c, self.e, self.Pd, self.ctl,
-                self.buf, self.n_buf, self.save_dt, last_save, self.stats,
-                y0, K, G2, tsub, cross,
-            )  # fmt: skip
+            con = kn.Contact(st.cs, st.sig, st.feat, self.enabled, armed, self.touch_arm)
+            code, t, h = kn.advance(y, t, self.duration, h, con, self.P, self.S, self.frc, self.tab, self.ctl, self.rec, br)
             self.t_now = t
             if code == kn.REACHED_END:
                 break
@@ -224,23 +220,9 @@ class _Run:
                 status = "failed"
                 message = f"Step size fell below its floor at t = {t:.9g} s in state {st.name}."
                 break
-            # EVENT: roots of the crossing events in the bracket
-            t0s, hs = tsub[2], tsub[3]
-            mask = cross.copy()
-            roots = np.full(NEV, np.inf)
-            for k in range(NEV):
-                if mask[k]:
-                    roots[k] = kn.locate(
-                        k, tsub[0], tsub[1], G2[0, k], G2[1, k], t0s, hs, y0, K, self.Pd,
-                        st.cs, st.sig, st.feat, self.P, self.S, self.ekind, self.epar, self.etab,
-                        self.enabled, self.xtol,
-                    )  # fmt: skip
-            k = first_event(roots, mask)
-            t_e = float(roots[k])
-            y_e = kn.state_at(t_e, t0s, hs, y0, K, self.Pd, st.cs, st.feat, self.P, self.S)
-            kn.energy_check(y_e, self.P, self.stats)
+            # EVENT: the first root in the bracket and the state there
+            k, t_e, y_e = kn.locate_first(br, con, self.P, self.S, self.frc, self.xtol, self.stats)
             self.y_last = y_e
-            kn.partial_step_stats(t0s, hs, y0, K, self.Pd, t_e, int(self.ctl[5]), self.stats)
             t = t_e
             self.save(t_e, y_e, st)
             # guard against switches that never let time advance
@@ -265,7 +247,6 @@ class _Run:
             y = np.ascontiguousarray(y, dtype=float)
             kn.energy_check(y, self.P, self.stats)
             self.save(t_e, y, st)
-            last_save = t_e
             if self.solver.adaptive:
                 h = self.restart_step(st, y, t_e)
         if code == kn.REACHED_END or code == kn.STEP_FAILED:
@@ -328,7 +309,7 @@ class _Run:
         tolerance would otherwise close again at once).
         """
         if closing is not None:
-            vn = self.chooser.site_info(closing, y)[4]
+            vn = self.chooser.site_info(closing, y)[2]
             if 0.0 <= vn < V_PLASTIC:
                 # it touches, leaving too slowly ever to clear the base: it rests on it
                 y, lost = self.chooser.stop_normal(y, closing)

@@ -12,16 +12,21 @@ tableaus.
 """
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
-from ..contact.geometry import base_normal, closest_contact, n_params, profile_eval, rotate
-from ..contact.jacobians import constraint_terms, n_rows
-from ..dynamics.augmented import accelerations
+from ..contact.geometry import BODY, base_normal, closest_contact, n_params, profile_eval, rotate
+from ..contact.jacobians import J_C, J_Q, J_S, constraint_rows, n_rows
+from ..dynamics.rates import accelerations
+from ..dynamics.reduced import new_work
 from ..dynamics.state import ERR_DIM, IDF, IDI, IW, NERR, NQ, NSITE, NY, OPEN, P_G, P_I, P_M, STICK, s_index
 from ..excitation import exc_eval
-from .events import NEV, arm_touching, bracketed_root, event_values, first_crossing
+from .events import (
+    BRENT_MAX_ITER, BS_FB, NEV, arm_touching, brent_propose, brent_result, brent_start, event_values, first_crossing,
+    first_event,
+)  # fmt: skip
 
 # codes returned by advance
 REACHED_END = 0
@@ -35,6 +40,84 @@ STEP_FAILED = 3
 NSTATS = 15
 #: breakpoints closer than this (s) to the current time are passed
 BREAK_TOL = 1e-12
+# step-size control: safety factor, bounds of the step's change, the error
+# given to a step with non-finite values, and the stretch that takes a step
+# that would end just short of t_end or a breakpoint onto it
+SAFETY = 0.9
+FAC_MIN = 0.2
+FAC_MAX = 10.0
+ERR_FAILED = 1e10
+STEP_STRETCH = 1.01
+# Recorder.pos slots: rows written, time of the last one
+REC_N, REC_LAST = 0, 1
+# Bracket.tsub slots: the crossing's sub-interval [TA, TB], the step's start and size
+BR_TA, BR_TB, BR_T0, BR_H = 0, 1, 2, 3
+
+
+class Tableau(NamedTuple):
+    """An explicit Runge-Kutta tableau (see :class:`~rockslide.integrate.solvers.ExplicitRK`)."""
+
+    A: np.ndarray
+    b: np.ndarray
+    c: np.ndarray
+    e: np.ndarray
+    Pd: np.ndarray
+
+
+class Control(NamedTuple):
+    """Step control: adaptive or fixed, tolerances, step bounds, event samples per step."""
+
+    adaptive: bool
+    rtol: float
+    atol: float
+    max_step: float
+    h_min: float
+    n_sub: int
+    error_order: float
+
+
+class Forcing(NamedTuple):
+    """The packed excitation and its breakpoints; ``i_break[0]``: the next one."""
+
+    kind: int
+    par: np.ndarray
+    tab: np.ndarray
+    breaks: np.ndarray
+    i_break: np.ndarray
+
+
+class Contact(NamedTuple):
+    """A contact state ``(cs, sig, feat)`` and its event switches."""
+
+    cs: np.ndarray
+    sig: np.ndarray
+    feat: np.ndarray
+    enabled: np.ndarray
+    armed: np.ndarray
+    touch_arm: np.ndarray
+
+
+class Recorder(NamedTuple):
+    """Saved rows ``buf``, their spacing, the run's statistics and ``pos = [rows, last time]``."""
+
+    buf: np.ndarray
+    save_dt: float
+    stats: np.ndarray
+    pos: np.ndarray
+
+
+class Bracket(NamedTuple):
+    """The step holding an event: start ``y0``, stages ``K``, dense output ``Pd``,
+    event values ``G`` at the ends of the crossing's sub-interval, the crossing
+    events ``mask`` and ``tsub = [TA, TB, T0, H]``."""
+
+    y0: np.ndarray
+    K: np.ndarray
+    Pd: np.ndarray
+    G: np.ndarray
+    tsub: np.ndarray
+    mask: np.ndarray
+    n_sub: int
 # saved rows: [t, y (NY), cs (2), sig (2), feat (2)]
 COL_CS = 1 + NY
 COL_SIG = COL_CS + NSITE
@@ -43,41 +126,33 @@ ROW_WIDTH = COL_FEAT + NSITE
 
 
 @njit(cache=True)
-def rhs(cs, sig, feat, y, t, P, S, ekind, epar, etab, ydot, lam):
-    aX, aY = exc_eval(t, ekind, epar, etab)
-    accelerations(cs, sig, feat, y, aX, aY, P, S, ydot, lam)
-
-
-@njit(cache=True)
-def _normal_row(site, y, k, out):
-    """Gradient of the gap of closed site k in q: ``(n, r x n)``."""
+def _normal_row(site, y, k):
+    """Gradient of the gap of closed site k in q: ``(n, r x n)``, and ``r`` (from G)."""
     i0 = s_index(k)
-    ux, uy, _, _, _, _ = profile_eval(int(site[0]), site[1:7], y[i0])
+    ux, uy, _, _, _, _ = profile_eval(site, BODY, y[i0])
     ax, ay = rotate(y[2], ux, uy)
-    nx, ny, _, _, _, _ = base_normal(int(site[7]), site[8:14], y[i0 + 1])
-    out[0], out[1], out[2] = nx, ny, -nx * ay + ny * ax
-    return ax, ay, nx, ny
+    nx, ny, _, _, _, _ = base_normal(site, y[i0 + 1])
+    return nx, ny, -nx * ay + ny * ax, ax, ay
 
 
 @njit(cache=True)
-def _site_params(site, y, k, out):
+def _site_params(site, y, k):
     """Contact parameters of closed site k from the closed-form nearest points.
 
-    Returns the gap; ``out`` gets the gap's gradient in q, ``(n, r x n)``.
+    Returns the gap and its gradient in q, ``(n, r x n)``.
     """
     gap, s1, s2, nx, ny = closest_contact(site, y[0], y[1], y[2])
     i0 = s_index(k)
     if n_params(site) == 2:
         y[i0] = s1
     y[i0 + 1] = s2
-    ux, uy, _, _, _, _ = profile_eval(int(site[0]), site[1:7], y[i0])
+    ux, uy, _, _, _, _ = profile_eval(site, BODY, y[i0])
     ax, ay = rotate(y[2], ux, uy)
-    out[0], out[1], out[2] = nx, ny, -nx * ay + ny * ax
-    return gap
+    return gap, nx, ny, -nx * ay + ny * ax
 
 
 @njit(cache=True)
-def project(cs, feat, y, P, S):
+def project(cs, feat, y, P, S, wk):
     """Put a state back on ``C = 0`` and ``C' = 0`` of its closed sites; return the residual.
 
     Position: ``s`` from the closed-form nearest points, then the smallest
@@ -85,13 +160,18 @@ def project(cs, feat, y, P, S):
     smallest mass-weighted change of ``q'`` that zeroes the normal (and, in
     stick, the tangential) material velocity at each closed site, then
     ``s'`` from ``Cq q' + Cs s' = 0`` by least squares.  The seated body and
-    free flight have nothing to project.
+    free flight have nothing to project.  ``wk``: work arrays
+    (:func:`~rockslide.dynamics.reduced.new_work`).
     """
-    closed = np.empty(NSITE, dtype=np.int64)
+    c0 = -1
+    c1 = -1
     nc = 0
     for k in range(NSITE):
         if cs[k] != OPEN:
-            closed[nc] = k
+            if nc == 0:
+                c0 = k
+            else:
+                c1 = k
             nc += 1
     if nc == 0:
         return 0.0
@@ -99,15 +179,10 @@ def project(cs, feat, y, P, S):
         return 0.0
     mi0 = 1.0 / P[P_M]
     mi2 = 1.0 / P[P_I]
-    mi = np.array([mi0, mi0, mi2])
-    Gm = np.empty((2, 3))
-    grow = np.empty(3)
+    Gm = wk.h
     for _ in range(3):
         if nc == 1:
-            k = closed[0]
-            site = S[k, feat[k]]
-            gap = _site_params(site, y, k, grow)
-            g0, g1, g2 = grow[0], grow[1], grow[2]
+            gap, g0, g1, g2 = _site_params(S[c0, feat[c0]], y, c0)
             den = mi0 * (g0 * g0 + g1 * g1) + mi2 * g2 * g2
             if abs(gap) < 1e-16:
                 break
@@ -115,105 +190,97 @@ def project(cs, feat, y, P, S):
             y[1] -= gap * mi0 * g1 / den
             y[2] -= gap * mi2 * g2 / den
         else:
-            gaps = np.empty(2)
-            for i in range(2):
-                k = closed[i]
-                site = S[k, feat[k]]
-                gaps[i] = _site_params(site, y, k, grow)
-                for j in range(3):
-                    Gm[i, j] = grow[j]
-            if abs(gaps[0]) < 1e-16 and abs(gaps[1]) < 1e-16:
+            gap0, Gm[0, 0], Gm[0, 1], Gm[0, 2] = _site_params(S[c0, feat[c0]], y, c0)
+            gap1, Gm[1, 0], Gm[1, 1], Gm[1, 2] = _site_params(S[c1, feat[c1]], y, c1)
+            if abs(gap0) < 1e-16 and abs(gap1) < 1e-16:
                 break
-            _mass_weighted_correction(Gm, mi, gaps, y, 0)
+            _mass_weighted_correction(Gm, mi0, mi2, gap0, gap1, y, 0)
     # velocity rows G q' = 0: normal at each closed site, tangential in stick
+    # (with two closed sites: their normal rows only)
     nrow = 0
-    tangential = np.zeros(2, dtype=np.bool_)
+    tangential = False
     for i in range(nc):
-        k = closed[i]
-        site = S[k, feat[k]]
-        _normal_row(site, y, k, grow)
-        for j in range(3):
-            Gm[nrow, j] = grow[j]
+        k = c0 if i == 0 else c1
+        nx, ny, g2, ax, ay = _normal_row(S[k, feat[k]], y, k)
+        Gm[nrow, 0], Gm[nrow, 1], Gm[nrow, 2] = nx, ny, g2
         nrow += 1
-        # the tangential row of a sticking pivot (with two closed sites: their normal rows only)
         if cs[k] == STICK and nc == 1:
-            nx, ny = grow[0], grow[1]
-            i0 = s_index(k)
-            ux, uy, _, _, _, _ = profile_eval(int(site[0]), site[1:7], y[i0])
-            ax, ay = rotate(y[2], ux, uy)
             tx, ty = ny, -nx
             Gm[nrow, 0], Gm[nrow, 1], Gm[nrow, 2] = tx, ty, -tx * ay + ty * ax
-            tangential[nrow] = True
+            tangential = True
             nrow += 1
-    v = np.empty(2)
-    for i in range(nrow):
-        v[i] = Gm[i, 0] * y[NQ] + Gm[i, 1] * y[NQ + 1] + Gm[i, 2] * y[NQ + 2]
+    v0 = Gm[0, 0] * y[NQ] + Gm[0, 1] * y[NQ + 1] + Gm[0, 2] * y[NQ + 2]
     if nrow == 1:
-        W00 = Gm[0, 0] * mi[0] * Gm[0, 0] + Gm[0, 1] * mi[1] * Gm[0, 1] + Gm[0, 2] * mi[2] * Gm[0, 2]
-        m0 = v[0] / W00
-        for j in range(3):
-            y[NQ + j] -= mi[j] * (Gm[0, j] * m0)
+        W00 = mi0 * (Gm[0, 0] * Gm[0, 0] + Gm[0, 1] * Gm[0, 1]) + mi2 * Gm[0, 2] * Gm[0, 2]
+        m0 = v0 / W00
+        y[NQ] -= mi0 * Gm[0, 0] * m0
+        y[NQ + 1] -= mi0 * Gm[0, 1] * m0
+        y[NQ + 2] -= mi2 * Gm[0, 2] * m0
     else:
-        _mass_weighted_correction(Gm, mi, v, y, NQ)
+        v1 = Gm[1, 0] * y[NQ] + Gm[1, 1] * y[NQ + 1] + Gm[1, 2] * y[NQ + 2]
+        _mass_weighted_correction(Gm, mi0, mi2, v0, v1, y, NQ)
     # s' from the velocity constraints of each closed site; the residual
     worst = 0.0
-    C = np.empty(3)
-    Cq = np.empty((3, 3))
-    Cs = np.empty((3, 2))
-    gam = np.empty(3)
-    rv = np.empty(3)
+    J = wk.J
     for i in range(nc):
-        k = closed[i]
+        k = c0 if i == 0 else c1
         site = S[k, feat[k]]
         i0 = s_index(k)
-        constraint_terms(site, y[0:3], y[i0 : i0 + 2], y[NQ : NQ + 3], y[NQ + i0 : NQ + i0 + 2], C, Cq, Cs, gam)
+        constraint_rows(site, y, i0, J, k)
         nr = n_rows(site)
         ns = n_params(site)
-        for r in range(nr):
-            rv[r] = Cq[r, 0] * y[NQ] + Cq[r, 1] * y[NQ + 1] + Cq[r, 2] * y[NQ + 2]
+        # rv_r = (Cq q')_r
+        rv0 = J[k, 0, J_Q] * y[NQ] + J[k, 0, J_Q + 1] * y[NQ + 1] + J[k, 0, J_Q + 2] * y[NQ + 2]
+        rv1 = J[k, 1, J_Q] * y[NQ] + J[k, 1, J_Q + 1] * y[NQ + 1] + J[k, 1, J_Q + 2] * y[NQ + 2]
+        rv2 = 0.0
+        if nr == 3:
+            rv2 = J[k, 2, J_Q] * y[NQ] + J[k, 2, J_Q + 1] * y[NQ + 1] + J[k, 2, J_Q + 2] * y[NQ + 2]
         if ns == 1:
-            num = 0.0
-            den = 0.0
-            for r in range(nr):
-                num += Cs[r, 0] * rv[r]
-                den += Cs[r, 0] * Cs[r, 0]
+            num = J[k, 0, J_S] * rv0 + J[k, 1, J_S] * rv1
+            den = J[k, 0, J_S] * J[k, 0, J_S] + J[k, 1, J_S] * J[k, 1, J_S]
+            if nr == 3:
+                num += J[k, 2, J_S] * rv2
+                den += J[k, 2, J_S] * J[k, 2, J_S]
             y[NQ + i0] = 0.0
             y[NQ + i0 + 1] = -num / den
         else:
             a00 = a01 = a11 = b0 = b1 = 0.0
             for r in range(nr):
-                a00 += Cs[r, 0] * Cs[r, 0]
-                a01 += Cs[r, 0] * Cs[r, 1]
-                a11 += Cs[r, 1] * Cs[r, 1]
-                b0 -= Cs[r, 0] * rv[r]
-                b1 -= Cs[r, 1] * rv[r]
+                vr = rv0 if r == 0 else (rv1 if r == 1 else rv2)
+                c0s = J[k, r, J_S]
+                c1s = J[k, r, J_S + 1]
+                a00 += c0s * c0s
+                a01 += c0s * c1s
+                a11 += c1s * c1s
+                b0 -= c0s * vr
+                b1 -= c1s * vr
             det = a00 * a11 - a01 * a01
             y[NQ + i0] = (a11 * b0 - a01 * b1) / det
             y[NQ + i0 + 1] = (a00 * b1 - a01 * b0) / det
         for r in range(nr):
+            vr = rv0 if r == 0 else (rv1 if r == 1 else rv2)
             if ns == 1:
-                vr = rv[r] + Cs[r, 0] * y[NQ + i0 + 1]
+                vr += J[k, r, J_S] * y[NQ + i0 + 1]
             else:
-                vr = rv[r] + Cs[r, 0] * y[NQ + i0] + Cs[r, 1] * y[NQ + i0 + 1]
-            worst = max(worst, abs(C[r]), abs(vr))
-    for i in range(nrow):
-        if tangential[i]:
-            worst = max(worst, abs(Gm[i, 0] * y[NQ] + Gm[i, 1] * y[NQ + 1] + Gm[i, 2] * y[NQ + 2]))
+                vr += J[k, r, J_S] * y[NQ + i0] + J[k, r, J_S + 1] * y[NQ + i0 + 1]
+            worst = max(worst, abs(J[k, r, J_C]), abs(vr))
+    if tangential:
+        worst = max(worst, abs(Gm[1, 0] * y[NQ] + Gm[1, 1] * y[NQ + 1] + Gm[1, 2] * y[NQ + 2]))
     return worst
 
 
 @njit(cache=True)
-def _mass_weighted_correction(Gm, mi, v, y, off):
-    """``y[off:off+3] -= Minv G^T (G Minv G^T)^-1 v`` for two rows ``G``."""
-    W00 = Gm[0, 0] * mi[0] * Gm[0, 0] + Gm[0, 1] * mi[1] * Gm[0, 1] + Gm[0, 2] * mi[2] * Gm[0, 2]
-    W01 = Gm[0, 0] * mi[0] * Gm[1, 0] + Gm[0, 1] * mi[1] * Gm[1, 1] + Gm[0, 2] * mi[2] * Gm[1, 2]
-    W10 = Gm[1, 0] * mi[0] * Gm[0, 0] + Gm[1, 1] * mi[1] * Gm[0, 1] + Gm[1, 2] * mi[2] * Gm[0, 2]
-    W11 = Gm[1, 0] * mi[0] * Gm[1, 0] + Gm[1, 1] * mi[1] * Gm[1, 1] + Gm[1, 2] * mi[2] * Gm[1, 2]
-    det = W00 * W11 - W01 * W10
-    m0 = (W11 * v[0] - W01 * v[1]) / det
-    m1 = (W00 * v[1] - W10 * v[0]) / det
-    for j in range(3):
-        y[off + j] -= mi[j] * (Gm[0, j] * m0 + Gm[1, j] * m1)
+def _mass_weighted_correction(Gm, mi0, mi2, v0, v1, y, off):
+    """``y[off:off+3] -= Minv G^T (G Minv G^T)^-1 v`` for the two rows of ``G``, ``Minv = diag(mi0, mi0, mi2)``."""
+    W00 = mi0 * (Gm[0, 0] * Gm[0, 0] + Gm[0, 1] * Gm[0, 1]) + mi2 * Gm[0, 2] * Gm[0, 2]
+    W01 = mi0 * (Gm[0, 0] * Gm[1, 0] + Gm[0, 1] * Gm[1, 1]) + mi2 * Gm[0, 2] * Gm[1, 2]
+    W11 = mi0 * (Gm[1, 0] * Gm[1, 0] + Gm[1, 1] * Gm[1, 1]) + mi2 * Gm[1, 2] * Gm[1, 2]
+    det = W00 * W11 - W01 * W01
+    m0 = (W11 * v0 - W01 * v1) / det
+    m1 = (W00 * v1 - W01 * v0) / det
+    y[off] -= mi0 * (Gm[0, 0] * m0 + Gm[1, 0] * m1)
+    y[off + 1] -= mi0 * (Gm[0, 1] * m0 + Gm[1, 1] * m1)
+    y[off + 2] -= mi2 * (Gm[0, 2] * m0 + Gm[1, 2] * m1)
 
 
 @njit(cache=True)
@@ -234,31 +301,51 @@ def dense_eval(y0, K, Pd, h, theta, out):
 
 
 @njit(cache=True)
-def _event_at(t, args):
-    k, t0, h, y0, K, Pd, cs, sig, feat, P, S, ekind, epar, etab, enabled = args
-    y = np.empty(NY)
-    dense_eval(y0, K, Pd, h, (t - t0) / h, y)
-    aX, aY = exc_eval(t, ekind, epar, etab)
-    g = np.empty(NEV)
-    yd = np.empty(NY)
-    lam = np.empty((NSITE, 2))
-    event_values(cs, sig, feat, y, aX, aY, P, S, enabled, g, yd, lam)
+def _event_value(k, t, br, con, P, S, frc, wk, y, g, yd, lam):
+    """Event ``k`` at time ``t`` of the bracketed step, on its dense output."""
+    h = br.tsub[BR_H]
+    dense_eval(br.y0, br.K, br.Pd, h, (t - br.tsub[BR_T0]) / h, y)
+    aX, aY = exc_eval(t, frc.kind, frc.par, frc.tab)
+    event_values(con.cs, con.sig, con.feat, y, aX, aY, P, S, con.enabled, g, yd, lam, wk)
     return g[k]
 
 
-def locate(k, ta, tb, ga, gb, t0, h, y0, K, Pd, cs, sig, feat, P, S, ekind, epar, etab, enabled, xtol):
-    """Time of the crossing of event ``k`` bracketed in ``[ta, tb]``."""
-    args = (k, t0, h, y0, K, Pd, cs, sig, feat, P, S, ekind, epar, etab, enabled)
-    return bracketed_root(_event_at, args, ta, tb, ga, gb, xtol)
-
-
 @njit(cache=True)
-def state_at(t, t0, h, y0, K, Pd, cs, feat, P, S):
-    """Dense-output state at ``t``, projected onto the constraints."""
+def locate_first(br, con, P, S, frc, xtol, stats):
+    """The first event of a bracketed step and the state there: ``(k, t_e, y_e)``.
+
+    Each crossing event of ``br.mask`` is located by Brent's method on the
+    dense output (:func:`~rockslide.integrate.events.brent_propose`); the
+    earliest root wins (:func:`~rockslide.integrate.events.first_event`).
+    The state at the root is projected onto the constraints; the energy
+    check and the running maxima take in the part of the step before it.
+    """
+    wk = new_work()
     y = np.empty(NY)
-    dense_eval(y0, K, Pd, h, (t - t0) / h, y)
-    project(cs, feat, y, P, S)
-    return y
+    g = np.empty(NEV)
+    yd = np.empty(NY)
+    lam = np.empty((NSITE, 2))
+    roots = np.full(NEV, np.inf)
+    for k in range(NEV):
+        if not br.mask[k]:
+            continue
+        bst = brent_start(br.tsub[BR_TA], br.tsub[BR_TB], br.G[0, k], br.G[1, k])
+        for _ in range(BRENT_MAX_ITER):
+            done, tk = brent_propose(bst, xtol)
+            if done:
+                break
+            bst[BS_FB] = _event_value(k, tk, br, con, P, S, frc, wk, y, g, yd, lam)
+        roots[k] = brent_result(bst)
+    k = first_event(roots, br.mask)
+    t_e = roots[k]
+    t0 = br.tsub[BR_T0]
+    h = br.tsub[BR_H]
+    y_e = np.empty(NY)
+    dense_eval(br.y0, br.K, br.Pd, h, (t_e - t0) / h, y_e)
+    project(con.cs, con.feat, y_e, P, S, wk)
+    energy_check(y_e, P, stats)
+    partial_step_stats(t0, h, br.y0, br.K, br.Pd, t_e, br.n_sub, stats)
+    return k, t_e, y_e
 
 
 @njit(cache=True)
@@ -297,34 +384,31 @@ def _track(stats, slot, value, t):
 
 
 @njit(cache=True)
-def advance(
-    y, t, t_end, h, cs, sig, feat, enabled, armed, touch_arm,
-    P, S, ekind, epar, etab, breaks, i_break,
-    A, b, c, e, Pd, ctl,
-    buf, n_buf, save_dt, last_save, stats,
-    y0_out, K_out, G_out, tsub_out, mask_out,
-):  # fmt: skip
-    """Step the contact state ``(cs, sig, feat)`` from ``(t, y)`` towards ``t_end``.
+def advance(y, t, t_end, h, con, P, S, frc, tab, ctl, rec, br):
+    """Step the contact state ``con`` from ``(t, y)`` towards ``t_end``.
 
-    ``ctl = [adaptive, rtol, atol, max_step, h_min, n_sub, error_order]``.
+    Bundles: ``con`` the contact state and its event switches
+    (:class:`Contact`), ``frc`` the excitation (:class:`Forcing`), ``tab``
+    the tableau (:class:`Tableau`), ``ctl`` the step control
+    (:class:`Control`), ``rec`` the recorder (:class:`Recorder`), ``br``
+    the event bracket filled on an event (:class:`Bracket`).
+
     Accepted steps end with a projected state; one row ``[t, y, cs, sig,
-    feat]`` is written to ``buf`` per accepted step at most every
-    ``save_dt`` (``save_dt < 0``: none).  Returns ``(code, t, h, n_buf,
-    last_save, j)``; with ``code == EVENT`` the step from ``y0_out`` with
-    stages ``K_out`` holds a crossing in its sub-interval ``j`` (samples
-    ``tsub_out``, event values ``G_out``, crossing events ``mask_out``).
-    ``y`` and ``armed`` are updated; ``touch_arm``: see
+    feat]`` is written to ``rec.buf`` per accepted step at most every
+    ``rec.save_dt`` (``save_dt < 0``: none).  Returns ``(code, t, h)``;
+    with ``code == EVENT`` the step in ``br`` holds a crossing between its
+    samples ``br.tsub[BR_TA]`` and ``br.tsub[BR_TB]``.  ``y`` and
+    ``con.armed`` are updated; ``con.touch_arm``: see
     :func:`~rockslide.integrate.events.arm_touching`.  No step spans a time
-    of ``breaks`` (where the excitation is not smooth); ``i_break[0]`` is
-    the index of the next one.
+    of ``frc.breaks`` (where the excitation is not smooth);
+    ``frc.i_break[0]`` is the index of the next one.
     """
-    adaptive = ctl[0] > 0.5
-    rtol = ctl[1]
-    atol = ctl[2]
-    max_step = ctl[3]
-    h_min = ctl[4]
-    n_sub = int(ctl[5])
-    expo = 1.0 / (ctl[6] + 1.0)
+    A, b, c, e, Pd = tab.A, tab.b, tab.c, tab.e, tab.Pd
+    cs, sig, feat, enabled, armed = con.cs, con.sig, con.feat, con.enabled, con.armed
+    buf, stats, pos = rec.buf, rec.stats, rec.pos
+    breaks, i_break = frc.breaks, frc.i_break
+    n_sub = ctl.n_sub
+    expo = 1.0 / (ctl.error_order + 1.0)
     ns = b.shape[0]
     K = np.empty((ns, NY))
     ytmp = np.empty(NY)
@@ -337,10 +421,11 @@ def advance(
     G = np.empty((nsamp, NEV))
     ths = np.empty(nsamp)
     inv = np.empty((nsamp, 3))
+    wk = new_work()
     # event values at the start
-    aX, aY = exc_eval(t, ekind, epar, etab)
-    pen, pull, cone = event_values(cs, sig, feat, y, aX, aY, P, S, enabled, g, yd, lam)
-    arm_touching(cs, touch_arm, g, armed)
+    aX, aY = exc_eval(t, frc.kind, frc.par, frc.tab)
+    pen, pull, cone = event_values(cs, sig, feat, y, aX, aY, P, S, enabled, g, yd, lam, wk)
+    arm_touching(cs, con.touch_arm, g, armed)
     g_start = g.copy()
     inv_start = np.array([pen, pull, cone])
     # the event functions need the rates of the state they test: those at a
@@ -348,19 +433,19 @@ def advance(
     k0 = yd.copy()
     while True:
         if t >= t_end:
-            return REACHED_END, t, h, n_buf, last_save, -1
-        if n_buf >= buf.shape[0]:
-            return BUFFER_FULL, t, h, n_buf, last_save, -1
-        h = min(h, max_step)
+            return REACHED_END, t, h
+        if pos[REC_N] >= buf.shape[0]:
+            return BUFFER_FULL, t, h
+        h = min(h, ctl.max_step)
         last = False
         h_free = -1.0  # the proposed step, kept when a step is cut at a breakpoint
         nb = breaks.shape[0]
         while i_break[0] < nb and breaks[i_break[0]] <= t + BREAK_TOL:
             i_break[0] += 1
-        if t + 1.01 * h >= t_end:
+        if t + STEP_STRETCH * h >= t_end:
             h = t_end - t
             last = True
-        elif i_break[0] < nb and t + 1.01 * h >= breaks[i_break[0]]:
+        elif i_break[0] < nb and t + STEP_STRETCH * h >= breaks[i_break[0]]:
             h_free = h
             h = breaks[i_break[0]] - t
         # stages
@@ -373,7 +458,8 @@ def advance(
                     if A[i, j] != 0.0:
                         acc += h * A[i, j] * K[j, m]
                 ytmp[m] = acc
-            rhs(cs, sig, feat, ytmp, t + c[i] * h, P, S, ekind, epar, etab, yd, lam)
+            aX, aY = exc_eval(t + c[i] * h, frc.kind, frc.par, frc.tab)
+            accelerations(cs, sig, feat, ytmp, aX, aY, P, S, yd, lam, wk)
             for m in range(NY):
                 K[i, m] = yd[m]
         for m in range(NY):
@@ -385,31 +471,31 @@ def advance(
         for m in range(NY):
             if not math.isfinite(ynew[m]):
                 ok = False
-        if adaptive:
+        if ctl.adaptive:
             err = 0.0
             for m in range(NERR):
                 em = 0.0
                 for i in range(ns):
                     em += e[i] * K[i, m]
-                sc = atol + rtol * max(abs(y[m]), abs(ynew[m]))
+                sc = ctl.atol + ctl.rtol * max(abs(y[m]), abs(ynew[m]))
                 r = h * em / sc
                 err += r * r
             err = math.sqrt(err / ERR_DIM)
             if not ok or not math.isfinite(err):
-                err = 1e10
+                err = ERR_FAILED
             if err > 1.0:
                 stats[ST_REJECTED] += 1.0
-                h *= max(0.2, 0.9 * err ** (-expo))
-                if h < h_min:
-                    return STEP_FAILED, t, h, n_buf, last_save, -1
+                h *= max(FAC_MIN, SAFETY * err ** (-expo))
+                if h < ctl.h_min:
+                    return STEP_FAILED, t, h
                 continue
-            fac = 10.0 if err == 0.0 else min(10.0, max(0.2, 0.9 * err ** (-expo)))
+            fac = FAC_MAX if err == 0.0 else min(FAC_MAX, max(FAC_MIN, SAFETY * err ** (-expo)))
         else:
             if not ok:
-                return STEP_FAILED, t, h, n_buf, last_save, -1
+                return STEP_FAILED, t, h
             fac = 1.0
         tn = t + h
-        res = project(cs, feat, ynew, P, S)
+        res = project(cs, feat, ynew, P, S, wk)
         # event samples: start, n_sub interior points on the dense output, end
         for k in range(NEV):
             G[0, k] = g_start[k]
@@ -420,13 +506,12 @@ def advance(
             if j < nsamp - 1:
                 th = j / (n_sub + 1.0)
                 dense_eval(y, K, Pd, h, th, ytmp)
-                ts = t + th * h
-                aX, aY = exc_eval(ts, ekind, epar, etab)
-                pen, pull, cone = event_values(cs, sig, feat, ytmp, aX, aY, P, S, enabled, g, yd, lam)
+                aX, aY = exc_eval(t + th * h, frc.kind, frc.par, frc.tab)
+                pen, pull, cone = event_values(cs, sig, feat, ytmp, aX, aY, P, S, enabled, g, yd, lam, wk)
                 ths[j] = abs(ytmp[2])
             else:
-                aX, aY = exc_eval(tn, ekind, epar, etab)
-                pen, pull, cone = event_values(cs, sig, feat, ynew, aX, aY, P, S, enabled, g, yd, lam)
+                aX, aY = exc_eval(tn, frc.kind, frc.par, frc.tab)
+                pen, pull, cone = event_values(cs, sig, feat, ynew, aX, aY, P, S, enabled, g, yd, lam, wk)
                 ths[j] = abs(ynew[2])
                 for m in range(NY):
                     yd_end[m] = yd[m]
@@ -438,21 +523,19 @@ def advance(
         jc, mask = first_crossing(G, armed)
         if jc >= 0:
             for m in range(NY):
-                y0_out[m] = y[m]
+                br.y0[m] = y[m]
             for i in range(ns):
                 for m in range(NY):
-                    K_out[i, m] = K[i, m]
+                    br.K[i, m] = K[i, m]
             for k in range(NEV):
-                mask_out[k] = mask[k]
-                G_out[0, k] = G[jc, k]
-                G_out[1, k] = G[jc + 1, k]
-            tsub_out[0] = t + h * jc / (n_sub + 1.0)
-            tsub_out[1] = t + h * (jc + 1.0) / (n_sub + 1.0)
-            if jc + 1 == nsamp - 1:
-                tsub_out[1] = tn
-            tsub_out[2] = t
-            tsub_out[3] = h
-            return EVENT, t, h, n_buf, last_save, jc
+                br.mask[k] = mask[k]
+                br.G[0, k] = G[jc, k]
+                br.G[1, k] = G[jc + 1, k]
+            br.tsub[BR_TA] = t + h * jc / (n_sub + 1.0)
+            br.tsub[BR_TB] = tn if jc + 1 == nsamp - 1 else t + h * (jc + 1.0) / (n_sub + 1.0)
+            br.tsub[BR_T0] = t
+            br.tsub[BR_H] = h
+            return EVENT, t, h
         # commit the step
         for j in range(1, nsamp):
             for k in range(NEV):
@@ -478,17 +561,18 @@ def advance(
         for m in range(NY):
             k0[m] = yd_end[m]
         t = tn
-        if save_dt >= 0.0 and (t - last_save >= save_dt or last):
-            buf[n_buf, 0] = t
+        if rec.save_dt >= 0.0 and (t - pos[REC_LAST] >= rec.save_dt or last):
+            n = int(pos[REC_N])
+            buf[n, 0] = t
             for m in range(NY):
-                buf[n_buf, 1 + m] = y[m]
+                buf[n, 1 + m] = y[m]
             for k in range(NSITE):
-                buf[n_buf, COL_CS + k] = cs[k]
-                buf[n_buf, COL_SIG + k] = sig[k]
-                buf[n_buf, COL_FEAT + k] = feat[k]
-            n_buf += 1
-            last_save = t
+                buf[n, COL_CS + k] = cs[k]
+                buf[n, COL_SIG + k] = sig[k]
+                buf[n, COL_FEAT + k] = feat[k]
+            pos[REC_N] = n + 1
+            pos[REC_LAST] = t
         if last:
             t = t_end
-        if adaptive:
+        if ctl.adaptive:
             h = max(h * fac, h_free)

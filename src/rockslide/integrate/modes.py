@@ -33,17 +33,45 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
-from ..contact.friction import seated_slide_drive, slip_direction
-from ..contact.geometry import CORNER_HI, CORNER_LO, EXT_HI, EXT_LO, FACE, body_point, closest_contact, material_velocity, n_params, nearest_feature
+from ..contact.friction import seated_slide_drive
+from ..contact.geometry import (
+    CORNER_HI,
+    CORNER_LO,
+    EXT_HI,
+    EXT_LO,
+    FACE,
+    body_point,
+    closest_contact,
+    material_velocity,
+    n_params,
+    nearest_feature,
+)
 from ..contact.impact import GAP_CLOSE, V_TOL, contact_frames, kinetic
-from ..dynamics.augmented import accelerations
+from ..dynamics.rates import accelerations
+from ..dynamics.reduced import new_work
 from ..dynamics.state import (
-    MODE_NAMES, NQ, NSITE, NY, OPEN, P_G, P_I, P_M, P_MU, P_MU0, SEATED, SLIP, STICK, holds_pull, mode_of, s_index,
+    MODE_NAMES,
+    NQ,
+    NSITE,
+    NY,
+    OPEN,
+    P_G,
+    P_I,
+    P_M,
+    P_MU,
+    P_MU0,
+    SEATED,
+    SLIP,
+    STICK,
+    holds_pull,
+    mode_of,
+    s_index,
 )  # fmt: skip
 from ..excitation import exc_eval
-from . import kernel as kn
 from .events import EV_SEAT_LIFT, EV_SEAT_SLIP, EV_UPLIFT, NEV, event_values
+from .kernel import project
 
 #: tolerance of the acceleration conditions, as a fraction of g
 ACC_TOL = 1e-9
@@ -53,6 +81,210 @@ PEN_TOL = 1e-8
 
 class Inconsistent(RuntimeError):
     """No contact state is consistent (or impacts do not resolve)."""
+
+
+# outcomes of choose_state
+CHOSEN, BELOW_BASE, NONE_CONSISTENT = 0, 1, 2
+#: step of the central difference of the gap rate (s)
+FD_TAU = 1e-6
+
+
+@njit(cache=True)
+def site_kinematics(S, k, y, f):
+    """``(feature, gap, v_n, v_t)`` of site k at its nearest feature (``f < 0``) or at feature ``f``."""
+    if f < 0:
+        f, gap, s1, _, nx, ny = nearest_feature(S, k, y[0], y[1], y[2])
+    else:
+        gap, s1, _, nx, ny = closest_contact(S[k, f], y[0], y[1], y[2])
+    vx, vy = material_velocity(S[k, f], y[0], y[1], y[2], s1, y[NQ], y[NQ + 1], y[NQ + 2])
+    return f, gap, vx * nx + vy * ny, vx * ny - vy * nx
+
+
+@njit(cache=True)
+def approaching_site(S, y, closing):
+    """The touching site approaching the base fastest (an impact is due), or -1.
+
+    ``closing``: a site whose gap has just closed impacts at any approach
+    speed (-1: none).
+    """
+    best = -1
+    vbest = -V_TOL
+    for k in range(NSITE):
+        _, gap, vn, _ = site_kinematics(S, k, y, -1)
+        if gap <= GAP_CLOSE and (vn < vbest or (k == closing and vn < 0.0 and best < 0)):
+            best = k
+            vbest = min(vn, vbest)
+    return best
+
+
+@njit(cache=True)
+def _normal_acc(S, k, y, yd, f, z):
+    """Second derivative of the gap of site k along the motion ``yd``.
+
+    The gap rate is the normal relative velocity of the nearest points
+    (convex profiles); its derivative is taken by a central difference
+    along ``q + tau q'``, ``q' + tau q''``, which keeps the curvature
+    terms (a corner sliding over a bump curves away from it).
+    """
+    vals = np.empty(2)
+    for i in range(2):
+        sgn = 1.0 if i == 0 else -1.0
+        for m in range(NY):
+            z[m] = y[m]
+        for j in range(3):
+            z[j] = y[j] + sgn * FD_TAU * y[NQ + j]
+            z[NQ + j] = y[NQ + j] + sgn * FD_TAU * yd[NQ + j]
+        vals[i] = site_kinematics(S, k, z, f)[2]
+    return (vals[0] - vals[1]) / (2.0 * FD_TAU)
+
+
+@njit(cache=True)
+def _tangential_acc(S, k, y, yd, f):
+    """Tangential acceleration of the body's material point at site k."""
+    _, s1, _, nx, ny = closest_contact(S[k, f], y[0], y[1], y[2])
+    px, py, _, _ = body_point(S[k, f], y[0], y[1], y[2], s1)
+    rx, ry = px - y[0], py - y[1]
+    w, wd = y[NQ + 2], yd[NQ + 2]
+    ax = yd[NQ] - wd * ry - w * w * rx
+    ay = yd[NQ + 1] + wd * rx - w * w * ry
+    return ax * ny - ay * nx
+
+
+@njit(cache=True)
+def _consistent(cs, sig, feat, y, aX, aY, P, S, touching, rest, slide, acc_tol, wk, yd, lam, g, z):
+    """Whether the contact state ``(cs, sig, feat)`` is consistent at ``y`` (module docstring)."""
+    mode, _ = mode_of(cs)
+    if mode == SEATED:
+        enabled = np.ones(NEV, dtype=np.bool_)
+        enabled[EV_SEAT_SLIP] = slide
+        event_values(cs, sig, feat, y, aX, aY, P, S, enabled, g, yd, lam, wk)
+        ok = g[EV_UPLIFT] < 0.0 and g[EV_UPLIFT + 1] < 0.0 and g[EV_SEAT_LIFT] < 0.0
+        return ok and (not slide or g[EV_SEAT_SLIP] < 0.0)
+    accelerations(cs, sig, feat, y, aX, aY, P, S, yd, lam, wk)
+    for m in range(2 * NQ):
+        if not math.isfinite(yd[m]):
+            return False
+    for k in range(NSITE):
+        if cs[k] == OPEN:
+            if touching[k] and _normal_acc(S, k, y, yd, feat[k], z) < -acc_tol:
+                return False
+            continue
+        lam_n = lam[k, 0]
+        lam_t = lam[k, 1]
+        if not (lam_n > 0.0 or holds_pull(P, cs, feat, k)):
+            return False
+        if cs[k] == STICK:
+            if slide and not abs(lam_t) < P[P_MU0] * abs(lam_n):
+                return False
+        elif rest[k] and sig[k] * _tangential_acc(S, k, y, yd, feat[k]) < -acc_tol:
+            return False
+    return True
+
+
+@njit(cache=True)
+def _try(cs, sig, k_cs, s0, s1, ctx):
+    """Set the candidate ``k_cs = (cs_A, cs_B)``, ``(s0, s1)`` in ``cs, sig``; whether it is consistent."""
+    feat, y, aX, aY, P, S, touching, rest, slide, acc_tol, wk, yd, lam, g, z = ctx
+    cs[0] = k_cs[0]
+    cs[1] = k_cs[1]
+    sig[0] = s0
+    sig[1] = s1
+    return _consistent(cs, sig, feat, y, aX, aY, P, S, touching, rest, slide, acc_tol, wk, yd, lam, g, z)
+
+
+@njit(cache=True)
+def _rocking(k, state):
+    return (state, OPEN) if k == 0 else (OPEN, state)
+
+
+@njit(cache=True)
+def choose_state(y, t, old_cs, old_feat, P, S, kind, par, tab, slide, acc_tol, cs, sig, feat):
+    """A consistent contact state for ``(t, y)`` into ``cs, sig, feat``; ``y`` is projected onto it.
+
+    Candidates are tried in the order of the module docstring.  Returns
+    ``(outcome, site, gap)``: ``CHOSEN``; ``BELOW_BASE`` with the site and
+    its gap; ``NONE_CONSISTENT``.
+    """
+    wk = new_work()
+    yd = np.empty(NY)
+    lam = np.empty((NSITE, 2))
+    g = np.empty(NEV)
+    z = np.empty(NY)
+    aX, aY = exc_eval(t, kind, par, tab)
+    touching = np.zeros(NSITE, dtype=np.bool_)
+    rest = np.zeros(NSITE, dtype=np.bool_)
+    vts = np.zeros(NSITE)
+    for k in range(NSITE):
+        keep = old_feat[k] if old_cs[k] != OPEN else -1
+        f, gap, vn, vt = site_kinematics(S, k, y, keep)
+        if gap < -PEN_TOL:
+            return BELOW_BASE, k, gap
+        feat[k] = f
+        touching[k] = gap <= GAP_CLOSE and vn <= V_TOL
+        rest[k] = touching[k] and abs(vt) <= V_TOL
+        vts[k] = vt
+    for k in range(NSITE):
+        if touching[k]:
+            row = S[k, feat[k]]
+            _, s1, s2, _, _ = closest_contact(row, y[0], y[1], y[2])
+            i0 = s_index(k)
+            y[i0] = s1 if n_params(row) == 2 else 0.0
+            y[i0 + 1] = s2
+    both = touching[0] and touching[1]
+    all_rest = rest[0] and rest[1]
+    # the touching sites' velocities are put exactly on their contact
+    if both and all_rest:
+        for m in range(NQ, 2 * NQ):
+            y[m] = 0.0
+    elif touching[0] or touching[1]:
+        pre = np.zeros(NSITE, dtype=np.int64)
+        for k in range(NSITE):
+            if touching[k]:
+                pre[k] = STICK if rest[k] else SLIP
+        project(pre, feat, y, P, S, wk)
+    for k in range(NSITE):
+        if not touching[k]:
+            i0 = s_index(k)
+            y[i0] = y[i0 + 1] = 0.0
+            y[NQ + i0] = y[NQ + i0 + 1] = 0.0
+    _, old_pivot = mode_of(old_cs)
+    order = (old_pivot, 1 - old_pivot) if old_pivot >= 0 else (0, 1)
+    ctx = (feat, y, aX, aY, P, S, touching, rest, slide, acc_tol, wk, yd, lam, g, z)
+    # seated
+    if both and all_rest and _try(cs, sig, (STICK, STICK), 0.0, 0.0, ctx):
+        return CHOSEN, -1, 0.0
+    # rocking in stick, the previous pivot first
+    for k in order:
+        if touching[k] and (rest[k] or not slide) and _try(cs, sig, _rocking(k, STICK), 0.0, 0.0, ctx):
+            return CHOSEN, -1, 0.0
+    if slide:
+        # sliding on both sites
+        if both:
+            if all_rest:
+                # the sense of the one motion left with both sites closed, under dynamic friction
+                _, sa, sb = seated_slide_drive(S, feat, y, aX, aY, P[P_M], P[P_I], P[P_G], P[P_MU])
+                if sa != 0.0 and sb != 0.0 and _try(cs, sig, (SLIP, SLIP), sa, sb, ctx):
+                    return CHOSEN, -1, 0.0
+            elif _try(cs, sig, (SLIP, SLIP), math.copysign(1.0, vts[0]), math.copysign(1.0, vts[1]), ctx):
+                return CHOSEN, -1, 0.0
+        # rocking in slip
+        for k in order:
+            if not touching[k]:
+                continue
+            if rest[k]:
+                # the slip starts against the force that would have held it
+                sc = np.zeros(NSITE, dtype=np.int64)
+                sc[k] = STICK
+                accelerations(sc, np.zeros(NSITE), feat, y, aX, aY, P, S, yd, lam, wk)
+                d = -math.copysign(1.0, lam[k, 1])
+            else:
+                d = math.copysign(1.0, vts[k])
+            if _try(cs, sig, _rocking(k, SLIP), d if k == 0 else 0.0, d if k == 1 else 0.0, ctx):
+                return CHOSEN, -1, 0.0
+    # free flight
+    if _try(cs, sig, (OPEN, OPEN), 0.0, 0.0, ctx):
+        return CHOSEN, -1, 0.0
+    return NONE_CONSISTENT, -1, 0.0
 
 
 @dataclass(frozen=True)
@@ -98,6 +330,7 @@ class ModeChooser:
         self.exc_pack = exc_pack
         self.Mdiag = np.array([model.body.M, model.body.M, model.body.I])
         self.acc_tol = ACC_TOL * model.g
+        self.wk = new_work()
 
     def acc(self, t):
         kind, par, tab, _, _ = self.exc_pack
@@ -105,16 +338,8 @@ class ModeChooser:
 
     # --- geometry ------------------------------------------------------------
     def site_info(self, k, y, feat=None):
-        """``(feature, gap, r, n, v_n, v_t)`` of site k at its nearest (or given) feature."""
-        if feat is None:
-            f, gap, s1, _, nx, ny = nearest_feature(self.S, k, y[0], y[1], y[2])
-        else:
-            f = feat
-            gap, s1, _, nx, ny = closest_contact(self.S[k, f], y[0], y[1], y[2])
-        row = self.S[k, f]
-        px, py, _, _ = body_point(row, y[0], y[1], y[2], s1)
-        vx, vy = material_velocity(row, y[0], y[1], y[2], s1, y[NQ], y[NQ + 1], y[NQ + 2])
-        return f, gap, np.array([px - y[0], py - y[1]]), np.array([nx, ny]), vx * nx + vy * ny, vx * ny - vy * nx
+        """``(feature, gap, v_n, v_t)`` of site k at its nearest (or given) feature."""
+        return site_kinematics(self.S, k, y, -1 if feat is None else int(feat))
 
     def gap(self, k, y):
         return self.site_info(k, y)[1]
@@ -127,12 +352,8 @@ class ModeChooser:
 
         ``closing``: a site whose gap has just closed impacts at any approach speed.
         """
-        best, vbest = None, -V_TOL
-        for k in range(NSITE):
-            _, gap, _, _, vn, _ = self.site_info(k, y)
-            if gap <= GAP_CLOSE and (vn < vbest or (k == closing and vn < 0.0 and best is None)):
-                best, vbest = k, min(vn, vbest)
-        return best
+        k = approaching_site(self.S, y, -1 if closing is None else closing)
+        return None if k < 0 else int(k)
 
     def rest_on_both(self, y, keep_slide=False):
         """Put the body on both sites; returns the state and the energy removed.
@@ -174,154 +395,38 @@ class ModeChooser:
         aX, aY = self.acc(t)
         yd = np.empty(NY)
         lam = np.empty((NSITE, 2))
-        accelerations(st.cs, st.sig, st.feat, y, aX, aY, self.P, self.S, yd, lam)
+        accelerations(st.cs, st.sig, st.feat, y, aX, aY, self.P, self.S, yd, lam, self.wk)
         return yd, lam
 
     def event_vector(self, st, y, t, enabled):
         aX, aY = self.acc(t)
         g = np.empty(NEV)
-        event_values(st.cs, st.sig, st.feat, y, aX, aY, self.P, self.S, enabled, g, np.empty(NY), np.empty((NSITE, 2)))
+        event_values(st.cs, st.sig, st.feat, y, aX, aY, self.P, self.S, enabled, g, np.empty(NY), np.empty((NSITE, 2)), self.wk)
         return g
 
     # --- the enumeration -----------------------------------------------------
     def choose(self, y, t, old: ContactState):
         """A consistent contact state for ``(t, y)`` and the state projected onto it."""
-        infos = []
-        touching = []
-        for k in range(NSITE):
-            keep = old.feat[k] if old.cs[k] != OPEN else None
-            info = self.site_info(k, y, keep)
-            infos.append(info)
-            f, gap, _, _, vn, _ = info
-            if gap < -PEN_TOL:
-                raise Inconsistent(
-                    f"Site {self.model.sites[k].name} is {-gap:.3g} m below the base at t = {t:.9g} s."
-                )
-            touching.append(gap <= GAP_CLOSE and vn <= V_TOL)
-        feat = tuple(int(i[0]) for i in infos)
-        rest = [touching[k] and abs(infos[k][5]) <= V_TOL for k in range(NSITE)]
-        y = y.copy()
-        for k in range(NSITE):
-            if touching[k]:
-                _, s1, s2, _, _ = closest_contact(self.S[k, feat[k]], y[0], y[1], y[2])
-                i0 = s_index(k)
-                y[i0] = s1 if n_params(self.S[k, feat[k]]) == 2 else 0.0
-                y[i0 + 1] = s2
-        # the touching sites' velocities are put exactly on their contact
-        if all(touching) and all(rest):
-            y[NQ : NQ + NQ] = 0.0
-        else:
-            pre = [OPEN, OPEN]
-            for k in range(NSITE):
-                if touching[k]:
-                    pre[k] = STICK if rest[k] else SLIP
-            if any(pre):
-                kn.project(np.array(pre, dtype=np.int64), np.array(feat, dtype=np.int64), y, self.P, self.S)
-        for k in range(NSITE):
-            if not touching[k]:
-                i0 = s_index(k)
-                y[i0 : i0 + 2] = 0.0
-                y[NQ + i0 : NQ + i0 + 2] = 0.0
-        slide = self.model.slide
-        vts = [infos[k][5] for k in range(NSITE)]
-        for cand in self.candidates(y, t, old, touching, rest, vts, feat, slide):
-            if self.consistent(cand, y, t, touching, rest, slide):
-                return cand, y
-        where = ", ".join(self.model.sites[k].name for k in range(NSITE) if touching[k])
+        kind, par, tab, _, _ = self.exc_pack
+        y = np.array(y, dtype=float)
+        cs = np.empty(NSITE, dtype=np.int64)
+        sig = np.empty(NSITE)
+        feat = np.empty(NSITE, dtype=np.int64)
+        outcome, k, gap = choose_state(
+            y, t, old.cs, old.feat, self.P, self.S, kind, par, tab, self.model.slide, self.acc_tol, cs, sig, feat
+        )
+        if outcome == CHOSEN:
+            return ContactState(cs, sig, feat), y
+        if outcome == BELOW_BASE:
+            raise Inconsistent(f"Site {self.model.sites[k].name} is {-gap:.3g} m below the base at t = {t:.9g} s.")
+        touching = [self.model.sites[k].name for k in range(NSITE) if self._touching(k, y, old)]
         why = (
             "the rolling pivot of the no-slide model needs a tangential force as its normal force vanishes"
-            if not slide
+            if not self.model.slide
             else "the rigid-body Coulomb problem has no solution here (Painleve)"
         )
-        raise Inconsistent(f"No consistent contact state at t = {t:.9g} s (touching: {where}): {why}.")
+        raise Inconsistent(f"No consistent contact state at t = {t:.9g} s (touching: {', '.join(touching)}): {why}.")
 
-    def candidates(self, y, t, old, touching, rest, vts, feat, slide):
-        """Contact states to try, in the order of preference (see the module docstring)."""
-        _, old_pivot = mode_of(old.cs)
-        order = [old_pivot] if old_pivot >= 0 else []
-        order += [k for k in range(NSITE) if k not in order]
-        both = all(touching)
-        if both and all(rest):
-            yield ContactState.seated(feat)
-        for k in order:
-            if touching[k] and (rest[k] or not slide):
-                yield ContactState.rocking(k, feat=feat)
-        if both and slide:
-            if all(rest):
-                # the sense of the one motion left with both sites closed, under dynamic friction
-                aX, aY = self.acc(t)
-                _, sa, sb = seated_slide_drive(
-                    self.S, np.array(feat, dtype=np.int64), y, aX, aY, self.P[P_M], self.P[P_I], self.P[P_G],
-                    self.P[P_MU],
-                )  # fmt: skip
-                if sa != 0.0 and sb != 0.0:
-                    yield ContactState.make((SLIP, SLIP), (sa, sb), feat)
-            else:
-                yield ContactState.make((SLIP, SLIP), [math.copysign(1.0, v) for v in vts], feat)
-        if slide:
-            for k in order:
-                if not touching[k]:
-                    continue
-                if rest[k]:
-                    _, lam = self.forces(ContactState.rocking(k, feat=feat), y, t)
-                    yield ContactState.rocking(k, slip_direction(lam[k, 1]), feat=feat)
-                else:
-                    yield ContactState.rocking(k, math.copysign(1.0, vts[k]), feat=feat)
-        yield ContactState.make((OPEN, OPEN), feat=feat)
-
-    def consistent(self, st, y, t, touching, rest, slide):
-        mode, pivot = mode_of(st.cs)
-        if mode == SEATED:
-            enabled = np.ones(NEV, dtype=np.bool_)
-            enabled[EV_SEAT_SLIP] = slide
-            g = self.event_vector(st, y, t, enabled)
-            seat = [EV_UPLIFT, EV_UPLIFT + 1, EV_SEAT_LIFT] + ([EV_SEAT_SLIP] if slide else [])
-            return bool(np.all(g[seat] < 0.0))
-        yd, lam = self.forces(st, y, t)
-        if not np.all(np.isfinite(yd[: 2 * NQ])):
-            return False
-        for k in range(NSITE):
-            if st.cs[k] == OPEN:
-                if touching[k] and self._normal_acc(k, y, yd, st.feat[k]) < -self.acc_tol:
-                    return False
-                continue
-            lam_n, lam_t = lam[k]
-            if not (lam_n > 0.0 or holds_pull(self.P, st.cs, st.feat, k)):
-                return False
-            if st.cs[k] == STICK:
-                if slide and not abs(lam_t) < self.P[P_MU0] * abs(lam_n):
-                    return False
-            elif rest[k] and st.sig[k] * self._tangential_acc(k, y, yd, st.feat[k]) < -self.acc_tol:
-                return False
-        return True
-
-    def _material_acc(self, k, y, yd, f):
-        _, s1, _, nx, ny = closest_contact(self.S[k, f], y[0], y[1], y[2])
-        px, py, _, _ = body_point(self.S[k, f], y[0], y[1], y[2], s1)
-        rx, ry = px - y[0], py - y[1]
-        w, wd = y[NQ + 2], yd[NQ + 2]
-        ax = yd[NQ] - wd * ry - w * w * rx
-        ay = yd[NQ + 1] + wd * rx - w * w * ry
-        return ax, ay, nx, ny
-
-    def _normal_acc(self, k, y, yd, f):
-        """Second derivative of the gap of site k along the motion ``yd``.
-
-        The gap rate is the normal relative velocity of the nearest points
-        (convex profiles); its derivative is taken by a central difference
-        along ``q + tau q'``, ``q' + tau q''``, which keeps the curvature
-        terms (a corner sliding over a bump curves away from it).
-        """
-        tau = 1e-6
-        vals = []
-        for sgn in (1.0, -1.0):
-            z = y.copy()
-            z[:3] = y[:3] + sgn * tau * y[NQ : NQ + 3]
-            z[NQ : NQ + 3] = y[NQ : NQ + 3] + sgn * tau * yd[NQ : NQ + 3]
-            vals.append(self.site_info(k, z, f)[4])
-        return (vals[0] - vals[1]) / (2.0 * tau)
-
-    def _tangential_acc(self, k, y, yd, f):
-        ax, ay, nx, ny = self._material_acc(k, y, yd, f)
-        return ax * ny - ay * nx
-
+    def _touching(self, k, y, old):
+        _, gap, vn, _ = self.site_info(k, y, old.feat[k] if old.cs[k] != OPEN else None)
+        return gap <= GAP_CLOSE and vn <= V_TOL

@@ -8,8 +8,10 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
-from ..contact.geometry import base_normal, profile_eval, rotate
-from ..dynamics.augmented import accelerations, contact_moment, slip_velocity
+from ..contact.geometry import BODY, base_normal, profile_eval, rotate
+from ..dynamics.augmented import contact_moment, slip_velocity
+from ..dynamics.rates import accelerations
+from ..dynamics.reduced import new_work
 from ..dynamics.state import (
     FLIGHT, IDF, IDI, ISLIP, IW, MODE_NAMES, NQ, NSITE, NY, OPEN, P_ARM, SEATED, SLIP, mode_of,
     s_index,
@@ -56,6 +58,7 @@ def _forces(rows, P, S, ekind, epar, etab, paper, out):
     cs = np.empty(NSITE, dtype=np.int64)
     sig = np.empty(NSITE)
     feat = np.empty(NSITE, dtype=np.int64)
+    wk = new_work()
     for i in range(rows.shape[0]):
         t = rows[i, 0]
         y = rows[i, 1 : 1 + NY]
@@ -66,7 +69,7 @@ def _forces(rows, P, S, ekind, epar, etab, paper, out):
         aX, aY = exc_eval(t, ekind, epar, etab)
         out[i, 0] = aX
         out[i, 1] = aY
-        accelerations(cs, sig, feat, y, aX, aY, P, S, yd, lam)
+        accelerations(cs, sig, feat, y, aX, aY, P, S, yd, lam, wk)
         mode, _ = mode_of(cs)
         moment = 0.0
         vslip = 0.0
@@ -78,9 +81,9 @@ def _forces(rows, P, S, ekind, epar, etab, paper, out):
             site = S[k, feat[k]]
             if paper:
                 i0 = s_index(k)
-                ux, uy, _, _, _, _ = profile_eval(int(site[0]), site[1:7], y[i0])
+                ux, uy, _, _, _, _ = profile_eval(site, BODY, y[i0])
                 ax, ay = rotate(y[2], ux, uy)
-                nx, ny, _, _, _, _ = base_normal(int(site[7]), site[8:14], y[i0 + 1])
+                nx, ny, _, _, _, _ = base_normal(site, y[i0 + 1])
                 arm = ax * (-nx) - ay * ny  # (r x t) with t = (ny, -nx)
                 moment += P[P_ARM] * lam[k, 1] * (1.0 if arm >= 0 else -1.0)
             else:

@@ -12,6 +12,11 @@ import math
 
 import numpy as np
 
+from ..kernel import Control, Tableau
+
+#: the smallest step (s): below it an adaptive step has failed
+H_MIN = 1e-14
+
 
 class ExplicitRK:
     """Explicit Runge-Kutta method given by its tableau.
@@ -39,23 +44,16 @@ class ExplicitRK:
     dt = 0.0
     max_step = math.inf
 
-    def tableau(self):
-        return self.A, self.b, self.c, self.e, self.Pd
+    def tableau(self) -> Tableau:
+        return Tableau(self.A, self.b, self.c, self.e, self.Pd)
 
-    def control(self, excitation_step: float) -> np.ndarray:
-        """The ``ctl`` array of the kernel for an excitation's step bound."""
+    def control(self, excitation_step: float) -> Control:
+        """The kernel's step control for an excitation's step bound."""
         max_step = min(self.max_step, excitation_step) if self.adaptive else math.inf
-        return np.array(
-            [
-                1.0 if self.adaptive else 0.0,
-                self.rtol,
-                self.atol,
-                max_step,
-                1e-14,
-                float(self.n_sub),
-                float(self.error_order),
-            ]
-        )
+        return Control(
+            bool(self.adaptive), float(self.rtol), float(self.atol), float(max_step), H_MIN, int(self.n_sub),
+            float(self.error_order),
+        )  # fmt: skip
 
     def first_step(self) -> float:
         return self.dt if not self.adaptive else 1e-4

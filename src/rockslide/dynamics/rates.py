@@ -1,0 +1,122 @@
+"""Rates ``y'`` of a contact state: the right-hand side the integrator steps.
+
+One driver serves the integrator (the eliminated solve of
+:mod:`rockslide.dynamics.reduced`, no allocation) and the reference path
+(the dense augmented solve of :mod:`rockslide.dynamics.augmented`), so the
+two differ only in how the augmented system is solved.
+"""
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ..contact.geometry import n_params
+from .augmented import L_NS, L_S, NMAX, contact_solve, slip_velocity
+from .reduced import new_work, solve_rates
+from .state import FLIGHT, IDF, IDI, ISLIP, IW, NQ, NSITE, NY, OPEN, P_G, P_M, SEATED, SLIP, mode_of, s_index
+
+
+@njit(cache=True)
+def _full_solve(cs, sig, feat, y, aX, aY, P, S, ydot, lam):
+    """``q''``, ``s''`` and ``lam`` by the dense augmented solve (the reference)."""
+    Amat = np.empty((NMAX, NMAX))
+    rhs = np.empty(NMAX)
+    lay = np.empty((NSITE, 5), dtype=np.int64)
+    sn = np.ones(NSITE)
+    z = contact_solve(cs, sig, sn, feat, y, aX, aY, P, S, lay, lam, Amat, rhs)
+    for j in range(3):
+        ydot[NQ + j] = z[j]
+    for k in range(NSITE):
+        i0 = s_index(k)
+        if cs[k] == OPEN:
+            ydot[NQ + i0] = 0.0
+            ydot[NQ + i0 + 1] = 0.0
+            continue
+        js = lay[k, L_S]
+        if lay[k, L_NS] == 2:
+            ydot[NQ + i0] = z[js]
+            ydot[NQ + i0 + 1] = z[js + 1]
+        else:
+            ydot[NQ + i0] = 0.0
+            ydot[NQ + i0 + 1] = z[js]
+
+
+@njit(cache=True)
+def _rates(cs, sig, feat, y, aX, aY, P, S, ydot, lam, wk, full):
+    for i in range(NQ):
+        ydot[i] = y[NQ + i]
+        ydot[NQ + i] = 0.0
+    ydot[IDI] = 0.0
+    ydot[IDF] = 0.0
+    ydot[ISLIP] = 0.0
+    mode, _ = mode_of(cs)
+    if mode == SEATED:
+        for i in range(NY):
+            ydot[i] = 0.0
+        for k in range(NSITE):
+            lam[k, 0] = math.nan
+            lam[k, 1] = math.nan
+        return
+    M = P[P_M]
+    ydot[IW] = -M * (aX * y[NQ] + aY * y[NQ + 1])
+    if mode == FLIGHT:
+        for i in range(3, NQ):
+            ydot[i] = 0.0
+        ydot[NQ] = -aX
+        ydot[NQ + 1] = -(P[P_G] + aY)
+        for k in range(NSITE):
+            lam[k, 0] = 0.0
+            lam[k, 1] = 0.0
+        return
+    if full:
+        _full_solve(cs, sig, feat, y, aX, aY, P, S, ydot, lam)
+    else:
+        solve_rates(cs, sig, feat, y, aX, aY, P, S, ydot, lam, wk)
+    diss = 0.0
+    slip = 0.0
+    n_slip = 0
+    for k in range(NSITE):
+        i0 = s_index(k)
+        # an open site's parameters rest; a body point has no s1
+        if cs[k] == OPEN:
+            ydot[i0] = 0.0
+            ydot[i0 + 1] = 0.0
+        elif n_params(S[k, feat[k]]) == 1:
+            ydot[i0] = 0.0
+        if cs[k] == SLIP:
+            vt = slip_velocity(S[k, feat[k]], y, k)
+            diss -= lam[k, 1] * vt
+            # along the slip direction: equal to |v_t| while it slides, and smooth
+            # through the slip end (the dense output at the event stays exact)
+            slip += sig[k] * vt
+            n_slip += 1
+    ydot[IDF] = diss
+    ydot[ISLIP] = slip / n_slip if n_slip else 0.0
+
+
+@njit(cache=True)
+def accelerations(cs, sig, feat, y, aX, aY, P, S, ydot, lam, wk):
+    """Fill ``ydot`` for the site states ``cs``; ``lam[k] = (lam_n, lam_t)``.
+
+    ``wk``: work arrays from :func:`~rockslide.dynamics.reduced.new_work`.
+    For the seated body the contact forces are statically indeterminate
+    and NaN is returned in ``lam``.  Also fills the rates of the running
+    integrals: the power of the d'Alembert force, the friction dissipation
+    ``-sum f_T,k v_t,k`` and the slip speed (the mean over the sliding sites).
+    """
+    _rates(cs, sig, feat, y, aX, aY, P, S, ydot, lam, wk, False)
+
+
+@njit(cache=True)
+def accelerations_full(cs, sig, feat, y, aX, aY, P, S, ydot, lam):
+    """:func:`accelerations` by the dense augmented solve (the reference path)."""
+    _rates(cs, sig, feat, y, aX, aY, P, S, ydot, lam, new_work(), True)
+
+
+def state_rates(cs, sig, feat, y, aX, aY, P, S):
+    """``(ydot, lam)`` of a state (Python convenience, allocates)."""
+    ydot = np.empty(NY)
+    lam = np.empty((NSITE, 2))
+    accelerations(cs, sig, feat, y, aX, aY, P, S, ydot, lam, new_work())
+    return ydot, lam

@@ -1,0 +1,260 @@
+"""The augmented equations solved by elimination: the hot path of the integrator.
+
+:mod:`rockslide.dynamics.augmented` assembles the whole augmented system
+
+    [ M    0    -Cq^T  -B^T ] [ q''   ]   [ F          ]
+    [ 0    0    -Cs^T   0   ] [ s''   ] = [ 0          ]
+    [ Cq   Cs    0      0   ] [ lam   ]   [ gamma      ]
+    [ B    0     0      0   ] [ lam_t ]   [ gamma_roll ]
+
+and solves it densely (up to 15 unknowns).  The same solution follows from
+three exact eliminations, which is what the integrator evaluates:
+
+1. The second block row, ``Cs_k^T lam_k = 0``, puts each site's
+   multipliers on the null vector ``N_k`` of ``Cs_k^T`` (one vector: a site
+   has one row more than it has contact parameters): ``lam_k = N_k lam_n,k``
+   with ``N_k`` scaled so that ``n_k . N_k[:2] = 1``.  ``lam_n,k`` is the
+   normal force; the tangency multiplier ``N_k[2] lam_n,k`` is zero on the
+   constraint manifold.
+2. Multiplying the third block row by ``N_k^T`` removes ``s''`` from it:
+   ``a_k q'' = N_k^T gamma_k`` with ``a_k = N_k^T Cq_k``.  Friction of a
+   sliding site, ``-mu sig_k sn_k lam_n,k`` along ``t_k``, enters the first
+   row as the column ``c_k = a_k - mu sig_k sn_k B_k`` of ``lam_n,k``
+   (``c_k = a_k`` at a sticking site, which adds the unknown ``lam_t,k``
+   with row and column ``B_k``).
+3. ``M = diag(M, M, I)`` is inverted in place: with the unknowns ``x``
+   (``lam_n`` of each closed site, ``lam_t`` of a sticking one), rows
+   ``h_i`` and columns ``c_j``,
+
+       q'' = M^-1 (F + sum_j c_j x_j),
+       sum_j (h_i M^-1 c_j) x_j = r_i - h_i M^-1 F,
+
+   a system of at most two unknowns (one site in stick: ``lam_n, lam_t``;
+   in slip: ``lam_n``; both sites sliding: ``lam_n,A, lam_n,B``).  Then
+   ``Cs_k s''_k = gamma_k - Cq_k q''`` holds exactly and gives ``s''_k``.
+
+No array is allocated: the work arrays travel in a :class:`Work` bundle.
+Physical assumptions: those of :mod:`rockslide.dynamics.augmented`; the
+full solve stays there as the reference the tests compare this one with.
+"""
+
+import math
+from collections import namedtuple
+
+import numpy as np
+from numba import njit
+
+from ..contact.geometry import base_normal, n_params
+from ..contact.jacobians import J_G, J_Q, J_S, J_WIDTH, constraint_rows, n_rows, rolling_row
+from .state import NQ, NSITE, OPEN, P_G, P_I, P_M, P_MU, ROCK_SLIP, SLIP, STICK, holds_pull, mode_of, s_index
+
+#: work arrays: ``J`` the constraint terms of each site (see
+#: :func:`~rockslide.contact.jacobians.constraint_rows`), ``row`` per site the
+#: row ``a`` (3), column ``c`` (3), ``B`` (3), ``r`` and ``gamma_roll``, then
+#: the reduced system's rows ``h``, columns ``c`` and right-hand side ``r``
+Work = namedtuple("Work", ["J", "row", "h", "c", "r"])
+# columns of Work.row
+R_A, R_C, R_B, R_R, R_ROLL = 0, 3, 6, 9, 10
+ROW_WIDTH = 11
+
+
+@njit(cache=True)
+def new_work():
+    """Work arrays for :func:`solve_rates` (allocate once per loop, not per call)."""
+    return Work(np.empty((NSITE, 3, J_WIDTH)), np.empty((NSITE, ROW_WIDTH)), np.empty((2, 3)), np.empty((3, 2)), np.empty(2))
+
+
+@njit(cache=True)
+def _site_rows(site, y, k, fslip, J, row):
+    """Rows of closed site k in ``row[k]``; returns ``False`` if it has no normal direction.
+
+    ``fslip``: ``mu sig sn`` at a sliding site, 0 at a sticking one.
+    """
+    i0 = s_index(k)
+    constraint_rows(site, y, i0, J, k)
+    B0, B1, B2, groll = rolling_row(site, y, i0)
+    nx, ny, _, _, _, _ = base_normal(site, y[i0 + 1])
+    nr = n_rows(site)
+    ns = n_params(site)
+    # null vector of Cs^T
+    if nr == 3 and ns == 2:
+        N0 = J[k, 1, J_S] * J[k, 2, J_S + 1] - J[k, 2, J_S] * J[k, 1, J_S + 1]
+        N1 = J[k, 2, J_S] * J[k, 0, J_S + 1] - J[k, 0, J_S] * J[k, 2, J_S + 1]
+        N2 = J[k, 0, J_S] * J[k, 1, J_S + 1] - J[k, 1, J_S] * J[k, 0, J_S + 1]
+    elif nr == 2 and ns == 1:
+        N0 = J[k, 1, J_S]
+        N1 = -J[k, 0, J_S]
+        N2 = 0.0
+    else:
+        return False
+    nn = nx * N0 + ny * N1
+    if nn == 0.0:
+        return False
+    N0 /= nn
+    N1 /= nn
+    N2 /= nn
+    if nr == 2:
+        N2 = 0.0
+    for j in range(3):
+        a = N0 * J[k, 0, J_Q + j] + N1 * J[k, 1, J_Q + j]
+        if nr == 3:
+            a += N2 * J[k, 2, J_Q + j]
+        row[k, R_A + j] = a
+    B = (B0, B1, B2)
+    for j in range(3):
+        row[k, R_C + j] = row[k, R_A + j] - fslip * B[j]
+        row[k, R_B + j] = B[j]
+    r = N0 * J[k, 0, J_G] + N1 * J[k, 1, J_G]
+    if nr == 3:
+        r += N2 * J[k, 2, J_G]
+    row[k, R_R] = r
+    row[k, R_ROLL] = groll
+    return True
+
+
+@njit(cache=True)
+def _sdd(site, k, qdd0, qdd1, qdd2, J, ydot):
+    """``s''`` of closed site k from ``Cs s'' = gamma - Cq q''`` (exact: consistent rows)."""
+    i0 = s_index(k)
+    nr = n_rows(site)
+    if n_params(site) == 1:
+        num = 0.0
+        den = 0.0
+        for r in range(nr):
+            v = J[k, r, J_G] - J[k, r, J_Q] * qdd0 - J[k, r, J_Q + 1] * qdd1 - J[k, r, J_Q + 2] * qdd2
+            num += J[k, r, J_S] * v
+            den += J[k, r, J_S] * J[k, r, J_S]
+        ydot[i0] = 0.0
+        ydot[NQ + i0] = 0.0
+        ydot[NQ + i0 + 1] = num / den
+        return
+    a00 = a01 = a11 = b0 = b1 = 0.0
+    for r in range(nr):
+        v = J[k, r, J_G] - J[k, r, J_Q] * qdd0 - J[k, r, J_Q + 1] * qdd1 - J[k, r, J_Q + 2] * qdd2
+        c0 = J[k, r, J_S]
+        c1 = J[k, r, J_S + 1]
+        a00 += c0 * c0
+        a01 += c0 * c1
+        a11 += c1 * c1
+        b0 += c0 * v
+        b1 += c1 * v
+    det = a00 * a11 - a01 * a01
+    ydot[NQ + i0] = (a11 * b0 - a01 * b1) / det
+    ydot[NQ + i0 + 1] = (a00 * b1 - a01 * b0) / det
+
+
+@njit(cache=True)
+def _reduced_solve(cs, sig, sn, feat, y, aX, aY, P, S, lam, wk, ydot):
+    """Steps 1-3 of the module docstring for the closed sites; fills ``q''`` in ``ydot`` and ``lam``."""
+    M = P[P_M]
+    mi0 = 1.0 / M
+    mi2 = 1.0 / P[P_I]
+    F0 = -M * aX
+    F1 = -M * (P[P_G] + aY)
+    row = wk.row
+    # unknowns: (site, kind) with kind 0 = lam_n (row a, column c), 1 = lam_t (row and column B)
+    usite = (-1, -1)
+    ukind = (0, 0)
+    m = 0
+    for k in range(NSITE):
+        if cs[k] == OPEN:
+            continue
+        fslip = P[P_MU] * sig[k] * sn[k] if cs[k] == SLIP else 0.0
+        if not _site_rows(S[k, feat[k]], y, k, fslip, wk.J, row):
+            return False
+        if m == 0:
+            usite = (k, usite[1])
+            ukind = (0, ukind[1])
+        else:
+            usite = (usite[0], k)
+            ukind = (ukind[0], 0)
+        m += 1
+        if cs[k] == STICK:
+            usite = (usite[0], k)
+            ukind = (ukind[0], 1)
+            m += 1
+    # rows h, columns c and right-hand sides r of the (at most 2) unknowns
+    h, c, rr = wk.h, wk.c, wk.r
+    for i in range(m):
+        k = usite[i]
+        if ukind[i] == 0:
+            for j in range(3):
+                h[i, j] = row[k, R_A + j]
+                c[j, i] = row[k, R_C + j]
+            rr[i] = row[k, R_R]
+        else:
+            for j in range(3):
+                h[i, j] = row[k, R_B + j]
+                c[j, i] = row[k, R_B + j]
+            rr[i] = row[k, R_ROLL]
+    # W x = r - h Minv F
+    if m == 1:
+        W00 = mi0 * (h[0, 0] * c[0, 0] + h[0, 1] * c[1, 0]) + mi2 * h[0, 2] * c[2, 0]
+        x0 = (rr[0] - mi0 * (h[0, 0] * F0 + h[0, 1] * F1)) / W00
+        x1 = 0.0
+    else:
+        W00 = mi0 * (h[0, 0] * c[0, 0] + h[0, 1] * c[1, 0]) + mi2 * h[0, 2] * c[2, 0]
+        W01 = mi0 * (h[0, 0] * c[0, 1] + h[0, 1] * c[1, 1]) + mi2 * h[0, 2] * c[2, 1]
+        W10 = mi0 * (h[1, 0] * c[0, 0] + h[1, 1] * c[1, 0]) + mi2 * h[1, 2] * c[2, 0]
+        W11 = mi0 * (h[1, 0] * c[0, 1] + h[1, 1] * c[1, 1]) + mi2 * h[1, 2] * c[2, 1]
+        b0 = rr[0] - mi0 * (h[0, 0] * F0 + h[0, 1] * F1)
+        b1 = rr[1] - mi0 * (h[1, 0] * F0 + h[1, 1] * F1)
+        det = W00 * W11 - W01 * W10
+        x0 = (W11 * b0 - W01 * b1) / det
+        x1 = (W00 * b1 - W10 * b0) / det
+    qdd0 = mi0 * (F0 + c[0, 0] * x0 + c[0, 1] * x1) if m == 2 else mi0 * (F0 + c[0, 0] * x0)
+    qdd1 = mi0 * (F1 + c[1, 0] * x0 + c[1, 1] * x1) if m == 2 else mi0 * (F1 + c[1, 0] * x0)
+    qdd2 = mi2 * (c[2, 0] * x0 + c[2, 1] * x1) if m == 2 else mi2 * (c[2, 0] * x0)
+    ydot[NQ] = qdd0
+    ydot[NQ + 1] = qdd1
+    ydot[NQ + 2] = qdd2
+    for k in range(NSITE):
+        lam[k, 0] = 0.0
+        lam[k, 1] = 0.0
+    for i in range(m):
+        k = usite[i]
+        x = x0 if i == 0 else x1
+        if ukind[i] == 0:
+            lam[k, 0] = x
+        else:
+            lam[k, 1] = x
+    for k in range(NSITE):
+        if cs[k] == SLIP:
+            lam[k, 1] = -P[P_MU] * sig[k] * sn[k] * lam[k, 0]
+    return True
+
+
+@njit(cache=True)
+def solve_rates(cs, sig, feat, y, aX, aY, P, S, ydot, lam, wk):
+    """``q''``, ``s''`` and the contact forces of a state with closed sites (not seated).
+
+    Fills ``ydot[NQ:2 NQ]`` and ``lam[k] = (lam_n, lam_t)``.  A bilateral
+    pivot in slip that is pulled (``lam_n < 0``) has friction
+    ``mu |lam_n|``: solved again with ``sn = -1``.  A site without a normal
+    direction (a degenerate profile pair) gives NaN.
+    """
+    sn = (1.0, 1.0)
+    ok = _reduced_solve(cs, sig, sn, feat, y, aX, aY, P, S, lam, wk, ydot)
+    mode, _ = mode_of(cs)
+    if ok and mode == ROCK_SLIP:
+        redo = False
+        for k in range(NSITE):
+            if cs[k] == SLIP and lam[k, 0] < 0.0 and holds_pull(P, cs, feat, k):
+                sn = (-1.0, sn[1]) if k == 0 else (sn[0], -1.0)
+                redo = True
+        if redo:
+            ok = _reduced_solve(cs, sig, sn, feat, y, aX, aY, P, S, lam, wk, ydot)
+    if not ok:
+        for i in range(NQ, 2 * NQ):
+            ydot[i] = math.nan
+        for k in range(NSITE):
+            lam[k, 0] = math.nan
+            lam[k, 1] = math.nan
+        return
+    for k in range(NSITE):
+        i0 = s_index(k)
+        if cs[k] == OPEN:
+            ydot[NQ + i0] = 0.0
+            ydot[NQ + i0 + 1] = 0.0
+            continue
+        _sdd(S[k, feat[k]], k, ydot[NQ], ydot[NQ + 1], ydot[NQ + 2], wk.J, ydot)

@@ -1,0 +1,113 @@
+"""The eliminated solve of the integrator against the dense augmented solve (the reference path).
+
+Both are evaluated on the states that real runs visit (rocking in stick and
+in slip, sliding on both sites, free flight; lines on arcs, corners on a
+flat base, rounded corners), and the eliminated solve is checked against
+the constraint rows written out here: ``Cq q'' + Cs s'' = gamma`` at every
+closed site, and Newton-Euler about G.
+"""
+
+import numpy as np
+import pytest
+
+import rockslide as rs
+from rockslide.contact.jacobians import constraint_terms, n_rows
+from rockslide.contact.geometry import n_params
+from rockslide.dynamics.augmented import contact_moment
+from rockslide.dynamics.rates import accelerations, accelerations_full
+from rockslide.dynamics.reduced import new_work
+from rockslide.dynamics.state import NQ, NSITE, NY, OPEN, s_index
+from rockslide.excitation import exc_eval
+from rockslide.integrate import kernel as kn
+from rockslide.integrate.hybrid import _Run
+from rockslide.integrate.solvers import Dopri5
+
+CASES = [
+    ("nozaki2009", True, {}, rs.Sine(11.0, 1.2), 6.0),
+    ("nozaki2009", False, {}, rs.Sine(11.0, 1.2), 2.5),
+    ("housner-block", True, {"mu": 0.3, "mu0": 0.35}, rs.Sine(6.0, 2.0), 3.0),
+    ("rounded-block", True, {"mu": 0.4, "mu0": 0.4}, rs.Sine(8.0, 1.5), 3.0),
+    ("housner-block", True, {"mu": 0.2, "mu0": 0.2}, rs.Sine(4.0, 1.0), 2.0),
+]
+
+
+def visited_states(name, slide, over, exc, duration):
+    model = rs.preset(name, slide=slide, **over)
+    run = _Run(model, exc, duration, Dopri5(), 0.0, 0.01, 1e-6, 1e-12)
+    run.run(0.0, 0.0)
+    rows = np.vstack(run.rows)
+    return model, run, rows
+
+
+@pytest.mark.parametrize("case", CASES, ids=[f"{c[0]}-{c[1]}-{i}" for i, c in enumerate(CASES)])
+def test_eliminated_solve_equals_dense_solve(case):
+    model, run, rows = visited_states(*case)
+    P, S = run.P, run.S
+    wk = new_work()
+    modes = set()
+    worst = 0.0
+    for row in rows:
+        t, y = row[0], row[1 : 1 + NY].copy()
+        cs = row[kn.COL_CS : kn.COL_CS + NSITE].astype(np.int64)
+        sig = row[kn.COL_SIG : kn.COL_SIG + NSITE].copy()
+        feat = row[kn.COL_FEAT : kn.COL_FEAT + NSITE].astype(np.int64)
+        aX, aY = exc_eval(t, run.ekind, run.epar, run.etab)
+        yd1, lam1 = np.empty(NY), np.empty((NSITE, 2))
+        yd2, lam2 = np.empty(NY), np.empty((NSITE, 2))
+        accelerations(cs, sig, feat, y, aX, aY, P, S, yd1, lam1, wk)
+        accelerations_full(cs, sig, feat, y, aX, aY, P, S, yd2, lam2)
+        modes.add(tuple(cs))
+        scale_a = 1.0 + np.max(np.abs(yd2[NQ : 2 * NQ]))
+        scale_f = model.body.M * model.g
+        worst = max(worst, np.max(np.abs(yd1[: 2 * NQ] - yd2[: 2 * NQ])) / scale_a)
+        np.testing.assert_allclose(yd1[: 2 * NQ], yd2[: 2 * NQ], rtol=0, atol=1e-9 * scale_a)
+        np.testing.assert_allclose(np.nan_to_num(lam1), np.nan_to_num(lam2), rtol=0, atol=1e-9 * scale_f)
+    assert len(modes) >= 2, modes
+
+
+@pytest.mark.parametrize("case", CASES[:4], ids=[f"{c[0]}-{c[1]}-{i}" for i, c in enumerate(CASES[:4])])
+def test_eliminated_solve_satisfies_constraint_rows_and_newton_euler(case):
+    model, run, rows = visited_states(*case)
+    P, S = run.P, run.S
+    M, I, g = model.body.M, model.body.I, model.g
+    wk = new_work()
+    checked = 0
+    for row in rows:
+        t, y = row[0], row[1 : 1 + NY].copy()
+        cs = row[kn.COL_CS : kn.COL_CS + NSITE].astype(np.int64)
+        if np.all(cs != OPEN) and not np.all(cs == 2):
+            continue  # seated: nothing moves
+        sig = row[kn.COL_SIG : kn.COL_SIG + NSITE].copy()
+        feat = row[kn.COL_FEAT : kn.COL_FEAT + NSITE].astype(np.int64)
+        aX, aY = exc_eval(t, run.ekind, run.epar, run.etab)
+        yd, lam = np.empty(NY), np.empty((NSITE, 2))
+        accelerations(cs, sig, feat, y, aX, aY, P, S, yd, lam, wk)
+        qdd = yd[NQ : NQ + 3]
+        force = np.array([-M * aX, -M * (g + aY)])
+        moment = 0.0
+        for k in range(NSITE):
+            if cs[k] == OPEN:
+                continue
+            site = S[k, feat[k]]
+            i0 = s_index(k)
+            C, Cq, Cs, gam = np.empty(3), np.empty((3, 3)), np.empty((3, 2)), np.empty(3)
+            constraint_terms(site, y[0:3], y[i0 : i0 + 2], y[NQ : NQ + 3], y[NQ + i0 : NQ + i0 + 2], C, Cq, Cs, gam)
+            nr, ns = n_rows(site), n_params(site)
+            sdd = yd[NQ + i0 : NQ + i0 + 2] if ns == 2 else yd[NQ + i0 + 1 : NQ + i0 + 2]
+            resid = Cq[:nr] @ qdd + Cs[:nr, :ns] @ sdd - gam[:nr]
+            assert np.max(np.abs(resid)) < 1e-9 * (1.0 + np.max(np.abs(gam[:nr]))), resid
+            # the contact force from (lam_n, lam_t) along the base normal and tangent
+            nx, ny = _normal(site, y, k)
+            force += lam[k, 0] * np.array([nx, ny]) + lam[k, 1] * np.array([ny, -nx])
+            moment += contact_moment(site, y, k, lam[k, 0], lam[k, 1])
+        np.testing.assert_allclose(M * qdd[:2], force, rtol=0, atol=1e-9 * M * g)
+        assert abs(I * qdd[2] - moment) < 1e-9 * M * g * model.params.get("h", 1.0)
+        checked += 1
+    assert checked > 20
+
+
+def _normal(site, y, k):
+    from rockslide.contact.geometry import base_normal
+
+    nx, ny, _, _, _, _ = base_normal(site, y[s_index(k) + 1])
+    return nx, ny
