@@ -42,7 +42,7 @@ def _full_solve(cs, sig, feat, y, aX, aY, P, S, ydot, lam):
             ydot[NQ + i0 + 1] = z[js]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _rates(cs, sig, feat, y, aX, aY, P, S, ydot, lam, wk, full):
     for i in range(NQ):
         ydot[i] = y[NQ + i]

@@ -407,6 +407,7 @@ def advance(y, t, t_end, h, con, P, S, frc, tab, ctl, rec, br):
     cs, sig, feat, enabled, armed = con.cs, con.sig, con.feat, con.enabled, con.armed
     buf, stats, pos = rec.buf, rec.stats, rec.pos
     breaks, i_break = frc.breaks, frc.i_break
+    ekind, epar, etab = frc.kind, frc.par, frc.tab
     n_sub = ctl.n_sub
     expo = 1.0 / (ctl.error_order + 1.0)
     ns = b.shape[0]
@@ -423,7 +424,7 @@ def advance(y, t, t_end, h, con, P, S, frc, tab, ctl, rec, br):
     inv = np.empty((nsamp, 3))
     wk = new_work()
     # event values at the start
-    aX, aY = exc_eval(t, frc.kind, frc.par, frc.tab)
+    aX, aY = exc_eval(t, ekind, epar, etab)
     pen, pull, cone = event_values(cs, sig, feat, y, aX, aY, P, S, enabled, g, yd, lam, wk)
     arm_touching(cs, con.touch_arm, g, armed)
     g_start = g.copy()
@@ -458,7 +459,7 @@ def advance(y, t, t_end, h, con, P, S, frc, tab, ctl, rec, br):
                     if A[i, j] != 0.0:
                         acc += h * A[i, j] * K[j, m]
                 ytmp[m] = acc
-            aX, aY = exc_eval(t + c[i] * h, frc.kind, frc.par, frc.tab)
+            aX, aY = exc_eval(t + c[i] * h, ekind, epar, etab)
             accelerations(cs, sig, feat, ytmp, aX, aY, P, S, yd, lam, wk)
             for m in range(NY):
                 K[i, m] = yd[m]
@@ -506,11 +507,11 @@ def advance(y, t, t_end, h, con, P, S, frc, tab, ctl, rec, br):
             if j < nsamp - 1:
                 th = j / (n_sub + 1.0)
                 dense_eval(y, K, Pd, h, th, ytmp)
-                aX, aY = exc_eval(t + th * h, frc.kind, frc.par, frc.tab)
+                aX, aY = exc_eval(t + th * h, ekind, epar, etab)
                 pen, pull, cone = event_values(cs, sig, feat, ytmp, aX, aY, P, S, enabled, g, yd, lam, wk)
                 ths[j] = abs(ytmp[2])
             else:
-                aX, aY = exc_eval(tn, frc.kind, frc.par, frc.tab)
+                aX, aY = exc_eval(tn, ekind, epar, etab)
                 pen, pull, cone = event_values(cs, sig, feat, ynew, aX, aY, P, S, enabled, g, yd, lam, wk)
                 ths[j] = abs(ynew[2])
                 for m in range(NY):

@@ -17,6 +17,22 @@ from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from ..errors import ParameterError
 
 
+#: runs per task sent to a worker at most: enough to make the cost of sending
+#: a task small against the runs, few enough that results stream back steadily
+MAX_BATCH = 16
+
+
+def batches(tasks: list, workers: int) -> list[list]:
+    """Tasks in chunks: about eight chunks per worker, at most ``MAX_BATCH`` tasks each."""
+    size = max(1, min(MAX_BATCH, len(tasks) // (8 * workers)))
+    return [tasks[i : i + size] for i in range(0, len(tasks), size)]
+
+
+def run_batch(fn, chunk: list) -> list:
+    """``[fn(task) for task in chunk]`` (top level, so that any executor can ship it)."""
+    return [fn(task) for task in chunk]
+
+
 class SerialExecutor:
     """Every run in this process, one after the other."""
 
@@ -72,19 +88,19 @@ class LocalExecutor:
             return
         pool = self.start()
         pending = set()
-        it = iter(tasks)
+        it = iter(batches(tasks, self.workers))
         # keep a bounded number in flight so that results stream back steadily
-        for task in it:
-            pending.add(pool.submit(fn, task))
+        for chunk in it:
+            pending.add(pool.submit(run_batch, fn, chunk))
             if len(pending) >= 4 * self.workers:
                 break
         while pending:
             done, pending = wait(pending, return_when=FIRST_COMPLETED)
             for fut in done:
-                yield fut.result()
+                yield from fut.result()
                 nxt = next(it, None)
                 if nxt is not None:
-                    pending.add(pool.submit(fn, nxt))
+                    pending.add(pool.submit(run_batch, fn, nxt))
 
     def close(self):
         if self._pool is not None:
@@ -119,9 +135,11 @@ class DaskExecutor:
         tasks = list(tasks)
         if not tasks:
             return
-        futures = self.client.map(fn, tasks, pure=False)
+        n_workers = max(1, len(self.client.scheduler_info().get("workers", {})))
+        chunks = batches(tasks, n_workers)
+        futures = self.client.map(run_batch, [fn] * len(chunks), chunks, pure=False)
         for fut in as_completed(futures):
-            yield fut.result()
+            yield from fut.result()
             fut.release()
 
     def close(self):
