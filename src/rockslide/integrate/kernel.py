@@ -48,6 +48,8 @@ FAC_MIN = 0.2
 FAC_MAX = 10.0
 ERR_FAILED = 1e10
 STEP_STRETCH = 1.01
+#: time tolerance (s) of a turning point of the tilt (the largest |theta|)
+PEAK_XTOL = 1e-12
 # Recorder.pos slots: rows written, time of the last one
 REC_N, REC_LAST = 0, 1
 # Bracket.tsub slots: the crossing's sub-interval [TA, TB], the step's start and size
@@ -349,15 +351,51 @@ def locate_first(br, con, P, S, frc, xtol, stats):
 
 
 @njit(cache=True)
+def _track_theta(stats, th, t):
+    if th > stats[ST_MAX_THETA]:
+        stats[ST_MAX_THETA] = th
+        stats[ST_T_MAX_THETA] = t
+
+
+@njit(cache=True)
+def track_tilt(t0, h, y0, K, Pd, ta, tb, wa, wb, y, stats):
+    """Add the tilt at a turning point (``theta' = 0``) between ``ta`` and ``tb`` to the running maximum.
+
+    ``wa``, ``wb``: ``theta'`` at the ends; where it changes sign the turning
+    point is located on the dense output (Brent), so that the largest tilt is
+    the peak itself, not the nearest sample.
+    """
+    if not (wa * wb < 0.0):
+        return
+    # the root of s * theta' with s making the values cross upwards
+    sg = 1.0 if wa < 0.0 else -1.0
+    bst = brent_start(ta, tb, sg * wa, sg * wb)
+    for _ in range(BRENT_MAX_ITER):
+        done, tk = brent_propose(bst, PEAK_XTOL)
+        if done:
+            break
+        dense_eval(y0, K, Pd, h, (tk - t0) / h, y)
+        bst[BS_FB] = sg * y[NQ + 2]
+    tp = brent_result(bst)
+    dense_eval(y0, K, Pd, h, (tp - t0) / h, y)
+    _track_theta(stats, abs(y[2]), tp)
+
+
+@njit(cache=True)
 def partial_step_stats(t0, h, y0, K, Pd, t_e, n_sub, stats):
-    """Add the part ``[t0, t_e]`` of an event's step to the running maxima."""
+    """Add the part ``[t0, t_e]`` of an event's step to the running maxima (tilt, with its turning points)."""
     y = np.empty(NY)
+    yp = np.empty(NY)
+    ta = t0
+    wa = y0[NQ + 2]
     for j in range(1, n_sub + 2):
         ts = t0 + (t_e - t0) * j / (n_sub + 1.0)
         dense_eval(y0, K, Pd, h, (ts - t0) / h, y)
-        if abs(y[2]) > stats[ST_MAX_THETA]:
-            stats[ST_MAX_THETA] = abs(y[2])
-            stats[ST_T_MAX_THETA] = ts
+        _track_theta(stats, abs(y[2]), ts)
+        wb = y[NQ + 2]
+        track_tilt(t0, h, y0, K, Pd, ta, ts, wa, wb, yp, stats)
+        ta = ts
+        wa = wb
 
 
 @njit(cache=True)
@@ -421,6 +459,7 @@ def advance(y, t, t_end, h, con, P, S, frc, tab, ctl, rec, br):
     nsamp = n_sub + 2
     G = np.empty((nsamp, NEV))
     ths = np.empty(nsamp)
+    oms = np.empty(nsamp)
     inv = np.empty((nsamp, 3))
     wk = new_work()
     # event values at the start
@@ -501,6 +540,7 @@ def advance(y, t, t_end, h, con, P, S, frc, tab, ctl, rec, br):
         for k in range(NEV):
             G[0, k] = g_start[k]
         ths[0] = abs(y[2])
+        oms[0] = y[NQ + 2]
         for j in range(3):
             inv[0, j] = inv_start[j]
         for j in range(1, nsamp):
@@ -510,10 +550,12 @@ def advance(y, t, t_end, h, con, P, S, frc, tab, ctl, rec, br):
                 aX, aY = exc_eval(t + th * h, ekind, epar, etab)
                 pen, pull, cone = event_values(cs, sig, feat, ytmp, aX, aY, P, S, enabled, g, yd, lam, wk)
                 ths[j] = abs(ytmp[2])
+                oms[j] = ytmp[NQ + 2]
             else:
                 aX, aY = exc_eval(tn, ekind, epar, etab)
                 pen, pull, cone = event_values(cs, sig, feat, ynew, aX, aY, P, S, enabled, g, yd, lam, wk)
                 ths[j] = abs(ynew[2])
+                oms[j] = ynew[NQ + 2]
                 for m in range(NY):
                     yd_end[m] = yd[m]
             inv[j, 0] = pen
@@ -544,9 +586,9 @@ def advance(y, t, t_end, h, con, P, S, frc, tab, ctl, rec, br):
                     armed[k] = True
         for j in range(nsamp):
             ts = t + h * j / (n_sub + 1.0)
-            if ths[j] > stats[ST_MAX_THETA]:
-                stats[ST_MAX_THETA] = ths[j]
-                stats[ST_T_MAX_THETA] = ts
+            _track_theta(stats, ths[j], ts)
+            if j > 0:
+                track_tilt(t, h, y, K, Pd, t + h * (j - 1) / (n_sub + 1.0), ts, oms[j - 1], oms[j], ytmp, stats)
             _track(stats, ST_PEN, inv[j, 0], ts)
             _track(stats, ST_PULL, inv[j, 1], ts)
             _track(stats, ST_CONE, inv[j, 2], ts)
