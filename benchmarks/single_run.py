@@ -1,7 +1,11 @@
-"""Wall time of one 10-s run (A = 11 m/s^2, f = 1.2 Hz), after compilation.
+"""Wall time of one run, after compilation: the cases of the performance targets.
 
-Prints a table: median over repeats for the adaptive method, one run for
-rk4 at 1e-6 s (the paper's method; ten million steps).
+Prints a table: the median over repeats for the adaptive method, one run
+for rk4 at 1e-6 s (the paper's method; ten million steps per 10 s).
+Cases: ``nozaki2009`` with and without slide and ``housner-block``, 10 s of
+11 m/s^2 at 1.2 Hz; ``housner-block`` for 40 s under the shipped
+synthetic soft-soil record scaled to a PGA of 0.6 g (30 s of record and 10 s
+after it).
 Usage: python benchmarks/single_run.py [--repeats N] [--skip-rk4]
 """
 
@@ -10,18 +14,20 @@ from __future__ import annotations
 import argparse
 import statistics
 import time
+from pathlib import Path
 
 import rockslide as rs
 
+RECORD = Path(__file__).resolve().parents[1] / "examples" / "records" / "synthetic-soft.AT2"
 
-def timed(model, method, repeats, **kw):
-    exc = rs.Sine(11.0, 1.2)
-    rs.simulate(model, exc, 0.5, method=method, save_dt=-1, **kw)  # compile / load cache
+
+def timed(model, exc, duration, method, repeats, **kw):
+    rs.simulate(model, exc, min(duration, 0.5), method=method, save_dt=-1, **kw)  # compile / load cache
     times = []
     res = None
     for _ in range(repeats):
         t0 = time.perf_counter()
-        res = rs.simulate(model, exc, 10.0, method=method, save_dt=-1, **kw)
+        res = rs.simulate(model, exc, duration, method=method, save_dt=-1, **kw)
         times.append(time.perf_counter() - t0)
     return statistics.median(times), res
 
@@ -31,19 +37,26 @@ def main():
     ap.add_argument("--repeats", type=int, default=20)
     ap.add_argument("--skip-rk4", action="store_true")
     args = ap.parse_args()
+    sine = rs.Sine(11.0, 1.2)
+    record = rs.Record.read(RECORD).scaled(pga=0.6 * 9.81)
+    cases = [
+        ("nozaki2009 slide", rs.preset("nozaki2009", slide=True), sine, 10.0),
+        ("nozaki2009 no-slide", rs.preset("nozaki2009", slide=False), sine, 10.0),
+        ("housner-block", rs.preset("housner-block"), sine, 10.0),
+        ("housner-block record", rs.preset("housner-block"), record, 40.0),
+    ]
     rows = []
-    for slide in (True, False):
-        model = rs.preset("nozaki2009", slide=slide)
-        name = "slide" if slide else "no-slide"
-        t, res = timed(model, "adaptive", args.repeats)
+    for name, model, exc, duration in cases:
+        t, res = timed(model, exc, duration, "adaptive", args.repeats)
         rows.append((name, "adaptive", args.repeats, t, res))
-        if not args.skip_rk4:
-            t, res = timed(model, "rk4", 1, dt=1e-6)
+        if not args.skip_rk4 and name.startswith("nozaki"):
+            t, res = timed(model, exc, duration, "rk4", 1, dt=1e-6)
             rows.append((name, "rk4 1e-6 s", 1, t, res))
-    print(f"{'model':<9} {'method':<11} {'runs':>4} {'median [ms]':>12} {'steps':>9} {'status':<11} {'t_end [s]':>9}")
+    print(f"| {'case':<21} | {'method':<10} | {'runs':>4} | {'median [ms]':>11} | {'steps':>8} | {'events':>6} | {'status':<10} | {'t_end [s]':>9} |")
+    print(f"|{'-' * 23}|{'-' * 12}|{'-' * 5}:|{'-' * 12}:|{'-' * 9}:|{'-' * 7}:|{'-' * 12}|{'-' * 10}:|")
     for name, method, n, t, res in rows:
         s = res.summary()
-        print(f"{name:<9} {method:<11} {n:>4} {t * 1e3:>12.2f} {s['n_steps']:>9} {s['status']:<11} {s['t_end']:>9.4f}")
+        print(f"| {name:<21} | {method:<10} | {n:>4} | {t * 1e3:>11.2f} | {s['n_steps']:>8} | {len(res.events):>6} | {s['status']:<10} | {s['t_end']:>9.4f} |")
 
 
 if __name__ == "__main__":

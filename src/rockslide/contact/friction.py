@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit
 
 from .geometry import body_point, closest_contact
@@ -46,47 +45,48 @@ def seated_slide_drive(S, feat, y, aX, aY, M, I, g, mu0):
     would need a pulling contact.  Also returns the slip direction of
     each site along its tangent in that sense, ``(drive, sig_A, sig_B)``.
     """
-    J = np.zeros((2, 2, 3))
-    nrm = np.empty((2, 2))
-    tng = np.empty((2, 2))
-    N = np.empty((2, 3))
-    for k in range(2):
-        site = S[k, feat[k]]
-        _, s1, _, nx, ny = closest_contact(site, y[0], y[1], y[2])
-        px, py, _, _ = body_point(site, y[0], y[1], y[2], s1)
-        rx, ry = px - y[0], py - y[1]
-        J[k, 0, 0], J[k, 0, 2] = 1.0, -ry
-        J[k, 1, 1], J[k, 1, 2] = 1.0, rx
-        nrm[k, 0], nrm[k, 1] = nx, ny
-        tng[k, 0], tng[k, 1] = ny, -nx
-        for j in range(3):
-            N[k, j] = nx * J[k, 0, j] + ny * J[k, 1, j]
-    u = np.array([N[0, 1] * N[1, 2] - N[0, 2] * N[1, 1], N[0, 2] * N[1, 0] - N[0, 0] * N[1, 2],
-                  N[0, 0] * N[1, 1] - N[0, 1] * N[1, 0]])  # fmt: skip
-    u /= math.sqrt(np.sum(u * u))
-    Md = np.array([M, M, I])
-    F = np.array([-M * aX, -M * (g + aY), 0.0])
+    # per site: contact point relative to G (r), normal n and tangent t = (ny, -nx);
+    # the rows of the normal gaps in q: N_k = (n, r x n)
+    X, Y, th = y[0], y[1], y[2]
+    _, s1a, _, nxa, nya = closest_contact(S[0, feat[0]], X, Y, th)
+    pxa, pya, _, _ = body_point(S[0, feat[0]], X, Y, th, s1a)
+    _, s1b, _, nxb, nyb = closest_contact(S[1, feat[1]], X, Y, th)
+    pxb, pyb, _, _ = body_point(S[1, feat[1]], X, Y, th, s1b)
+    rxa, rya, rxb, ryb = pxa - X, pya - Y, pxb - X, pyb - Y
+    Na = (nxa, nya, -nxa * rya + nya * rxa)
+    Nb = (nxb, nyb, -nxb * ryb + nyb * rxb)
+    # the one motion u that keeps both gaps closed
+    u0 = Na[1] * Nb[2] - Na[2] * Nb[1]
+    u1 = Na[2] * Nb[0] - Na[0] * Nb[2]
+    u2 = Na[0] * Nb[1] - Na[1] * Nb[0]
+    un = math.sqrt(u0 * u0 + u1 * u1 + u2 * u2)
+    u0, u1, u2 = u0 / un, u1 / un, u2 / un
+    F0, F1, F2 = -M * aX, -M * (g + aY), 0.0
+    # tangential velocity of each site along u
+    da = nya * (u0 - rya * u2) - nxa * (u1 + rxa * u2)
+    db = nyb * (u0 - ryb * u2) - nxb * (u1 + rxb * u2)
     best = -math.inf
-    sig = np.zeros(2)
-    best_sig = np.zeros(2)
+    best_a = 0.0
+    best_b = 0.0
     for sigma in (1.0, -1.0):
-        A = np.empty((3, 3))
-        for j in range(3):
-            A[j, 0] = Md[j] * u[j] * sigma
-        for k in range(2):
-            d = tng[k, 0] * (J[k, 0] @ u) + tng[k, 1] * (J[k, 1] @ u)
-            sk = 0.0 if abs(d) < 1e-12 else math.copysign(1.0, sigma * d)
-            sig[k] = sk
-            fx = nrm[k, 0] - mu0 * sk * tng[k, 0]
-            fy = nrm[k, 1] - mu0 * sk * tng[k, 1]
-            for j in range(3):
-                A[j, 1 + k] = -(J[k, 0, j] * fx + J[k, 1, j] * fy)
-        z = np.linalg.solve(A, F)
-        drive = z[0]  # acceleration along sigma u
-        if z[1] < 0.0 or z[2] < 0.0:
+        sa = 0.0 if abs(da) < 1e-12 else math.copysign(1.0, sigma * da)
+        sb = 0.0 if abs(db) < 1e-12 else math.copysign(1.0, sigma * db)
+        # columns: M u sigma, and -J_k^T (n_k - mu0 s_k t_k) for the two normal forces
+        fxa, fya = nxa - mu0 * sa * nya, nya + mu0 * sa * nxa
+        fxb, fyb = nxb - mu0 * sb * nyb, nyb + mu0 * sb * nxb
+        a00, a10, a20 = M * u0 * sigma, M * u1 * sigma, I * u2 * sigma
+        a01, a11, a21 = -fxa, -fya, -(-rya * fxa + rxa * fya)
+        a02, a12, a22 = -fxb, -fyb, -(-ryb * fxb + rxb * fyb)
+        det = a00 * (a11 * a22 - a12 * a21) - a01 * (a10 * a22 - a12 * a20) + a02 * (a10 * a21 - a11 * a20)
+        # Cramer's rule for the acceleration along sigma u and the two normal forces
+        z0 = (F0 * (a11 * a22 - a12 * a21) - a01 * (F1 * a22 - a12 * F2) + a02 * (F1 * a21 - a11 * F2)) / det
+        z1 = (a00 * (F1 * a22 - a12 * F2) - F0 * (a10 * a22 - a12 * a20) + a02 * (a10 * F2 - F1 * a20)) / det
+        z2 = (a00 * (a11 * F2 - F1 * a21) - a01 * (a10 * F2 - F1 * a20) + F0 * (a10 * a21 - a11 * a20)) / det
+        drive = z0
+        if z1 < 0.0 or z2 < 0.0:
             drive = -abs(drive) - 1.0  # this sliding mode would pull a contact
         if drive > best:
             best = drive
-            best_sig[0] = sig[0]
-            best_sig[1] = sig[1]
-    return best, best_sig[0], best_sig[1]
+            best_a = sa
+            best_b = sb
+    return best, best_a, best_b
