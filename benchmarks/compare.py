@@ -13,7 +13,9 @@ run:
 
 Errors are against a tight reference, rockslide adaptive at rtol 1e-12
 (itself checked against (c) at rtol 1e-12): the largest difference of the
-impact times, taken as the pivot changes, and of the largest tilt.
+impact times, taken as the pivot changes, and of the largest tilt.  Last,
+the overturning time of the paper's case (``nozaki2009``, 11 m/s^2 at
+0.5 Hz) at the default tolerance against rtol 1e-12.
 Usage: python benchmarks/compare.py [--repeats N] [--duration T] [--skip-rk4]
 """
 
@@ -136,13 +138,21 @@ def main():
     print(f"reference check: scipy DOP853 at rtol 1e-12 differs by {e[0]:.2e} s in impact times, {e[1]:.2e} rad in max |theta|")
     print()
     print(f"| {'method':<26} | {'wall [ms]':>10} | {'/ (a)':>7} | {'steps':>9} | {'impacts':>7} | {'impact time err [s]':>19} | {'max theta err [rad]':>19} |")
-    print(f"|{'-' * 28}|{'-' * 12}:|{'-' * 8}:|{'-' * 10}:|{'-' * 8}:|{'-' * 20}:|{'-' * 20}:|")
+    print(f"|{'-' * 28}|{'-' * 11}:|{'-' * 8}:|{'-' * 10}:|{'-' * 8}:|{'-' * 20}:|{'-' * 20}:|")
     for name, t, out in rows:
         if out is None:
             print(f"| {name:<26} | {'not installed (pip install .[bench])':>10} |")
             continue
         dt, dth, n = errors(out, ref)
         print(f"| {name:<26} | {t * 1e3:>10.2f} | {t / base:>7.1f} | {out[2]:>9} | {n:>7} | {dt:>19.2e} | {dth:>19.2e} |")
+    # the paper's case: the overturning time at 11 m/s^2 and 0.5 Hz against rtol 1e-12
+    print()
+    for slide in (False, True):
+        m = rs.preset("nozaki2009", slide=slide)
+        a = rs.simulate(m, rs.Sine(11.0, 0.5), 10.0, save_dt=-1)
+        b = rs.simulate(m, rs.Sine(11.0, 0.5), 10.0, save_dt=-1, rtol=1e-12)
+        print(f"nozaki2009 {'with' if slide else 'without'} slide, 11 m/s^2 at 0.5 Hz: overturns at {a.t_end:.10f} s "
+              f"(rtol 1e-12: {b.t_end:.10f} s, difference {abs(a.t_end - b.t_end):.1e} s)")  # fmt: skip
 
 
 if __name__ == "__main__":
