@@ -29,7 +29,7 @@ def slip_direction(lam_t_stick: float) -> float:
     return -math.copysign(1.0, lam_t_stick)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def seated_slide_drive(S, feat, y, aX, aY, M, I, g, mu0):
     """Tendency of the seated body to slide on both sites at once (> 0: it slides).
 

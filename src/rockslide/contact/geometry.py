@@ -43,7 +43,7 @@ FACE, CORNER_LO, CORNER_HI = 0, 1, 2
 NFEAT = 3
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def rotate(theta, x, y):
     """``A(theta) (x, y)``: body-frame vector expressed in the base frame."""
     c = math.cos(theta)
@@ -51,7 +51,7 @@ def rotate(theta, x, y):
     return c * x - s * y, s * x + c * y
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def profile_eval(site, off, s):
     """Point, first and second derivative of a profile at parameter ``s``.
 
@@ -72,7 +72,7 @@ def profile_eval(site, off, s):
     return site[off] + r * c, site[off + 1] + r * sn, -r * sn, r * c, -r * c, -r * sn
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def body_tangent(site, s):
     """Unit tangent of the body profile (body frame) and its two derivatives."""
     if int(site[0]) == LINE:
@@ -83,7 +83,7 @@ def body_tangent(site, s):
     return -sn, c, -c, -sn, sn, -c
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def base_normal(site, s):
     """Outward unit normal of the base profile (base frame) and its derivatives."""
     if int(site[BASE - 1]) == LINE:
@@ -93,19 +93,19 @@ def base_normal(site, s):
     return c, sn, -sn, c, -c, -sn
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def n_params(site):
     """Number of contact parameters of a site: 1 (body POINT) or 2."""
     return 1 if int(site[0]) == POINT else 2
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def has_tangency(site):
     """The tangency row exists only where both profiles are smooth curves."""
     return int(site[0]) != POINT and int(site[7]) != POINT
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def closest_contact(site, X, Y, theta):
     """Gap and contact parameters of a site for body pose ``(X, Y, theta)``.
 
@@ -165,7 +165,7 @@ def closest_contact(site, X, Y, theta):
     return d - R - site[10], math.atan2(uy, ux), math.atan2(ny, nx), nx, ny
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def body_point(site, X, Y, theta, s1):
     """Body contact point ``r^w = r_G + A (rho' + u^w(s1))`` and ``A u``."""
     ux, uy, _, _, _, _ = profile_eval(site, BODY, s1)
@@ -173,14 +173,14 @@ def body_point(site, X, Y, theta, s1):
     return X + ax, Y + ay, ax, ay
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def material_velocity(site, X, Y, theta, s1, Xd, Yd, thetad):
     """Velocity of the body's material point at the contact, ``Jc q'``."""
     _, _, ax, ay = body_point(site, X, Y, theta, s1)
     return Xd - thetad * ay, Yd + thetad * ax
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def nearest_feature(S, k, X, Y, theta):
     """Feature of site k nearest the base, with its ``closest_contact``.
 

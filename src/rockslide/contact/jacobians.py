@@ -33,7 +33,7 @@ from ..dynamics.state import NQ, NY
 from .geometry import BASE, BODY, POINT, base_normal, body_tangent, has_tangency, n_params, profile_eval
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def n_rows(site):
     """Number of constraint rows: 2 position rows, plus tangency if smooth."""
     return 3 if has_tangency(site) else 2
@@ -44,7 +44,7 @@ J_Q, J_S, J_G, J_C = 0, 3, 5, 6
 J_WIDTH = 7
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def constraint_rows(site, y, i0, J, k):
     """Fill ``J[k]`` with ``Cq`` (nr x 3), ``Cs`` (nr x np), ``gamma`` and ``C`` of a closed site.
 
@@ -117,7 +117,7 @@ def constraint_rows(site, y, i0, J, k):
         J[k, 2, J_G] = -quad
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def rolling_row(site, y, i0):
     """Rolling row ``B`` of a sticking site and ``gamma_roll``: ``(B0, B1, B2, gamma_roll)``."""
     th = y[2]

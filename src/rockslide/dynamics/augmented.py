@@ -141,7 +141,7 @@ def assemble(cs, sig, sn, feat, y, aX, aY, P, S, Amat, rhs, lay):
     return n
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def slip_velocity(site, y, k):
     """Tangential velocity of the body's material point at closed site k."""
     i0 = s_index(k)

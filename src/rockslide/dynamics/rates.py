@@ -95,7 +95,7 @@ def _rates(cs, sig, feat, y, aX, aY, P, S, ydot, lam, wk, full):
     ydot[ISLIP] = slip / n_slip if n_slip else 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def accelerations(cs, sig, feat, y, aX, aY, P, S, ydot, lam, wk):
     """Fill ``ydot`` for the site states ``cs``; ``lam[k] = (lam_n, lam_t)``.
 

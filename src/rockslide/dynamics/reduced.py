@@ -64,7 +64,7 @@ def new_work():
     return Work(np.empty((NSITE, 3, J_WIDTH)), np.empty((NSITE, ROW_WIDTH)), np.empty((2, 3)), np.empty((3, 2)), np.empty(2))
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", _nrt=False)
 def _site_rows(site, y, k, fslip, J, row):
     """Rows of closed site k in ``row[k]``; returns ``False`` if it has no normal direction.
 
@@ -112,7 +112,7 @@ def _site_rows(site, y, k, fslip, J, row):
     return True
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", _nrt=False)
 def _sdd(site, k, qdd0, qdd1, qdd2, J, ydot):
     """``s''`` of closed site k from ``Cs s'' = gamma - Cq q''`` (exact: consistent rows)."""
     i0 = s_index(k)
@@ -143,7 +143,7 @@ def _sdd(site, k, qdd0, qdd1, qdd2, J, ydot):
     ydot[NQ + i0 + 1] = (a00 * b1 - a01 * b0) / det
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", _nrt=False)
 def _reduced_solve(cs, sig, sn, feat, y, aX, aY, P, S, lam, wk, ydot):
     """Steps 1-3 of the module docstring for the closed sites; fills ``q''`` in ``ydot`` and ``lam``."""
     M = P[P_M]
@@ -224,7 +224,7 @@ def _reduced_solve(cs, sig, sn, feat, y, aX, aY, P, S, lam, wk, ydot):
     return True
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", _nrt=False)
 def solve_rates(cs, sig, feat, y, aX, aY, P, S, ydot, lam, wk):
     """``q''``, ``s''`` and the contact forces of a state with closed sites (not seated).
 

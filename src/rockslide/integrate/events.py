@@ -62,13 +62,13 @@ GAP_ARM = 1e-9
 GAP_TOL = 1e-12
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def crossed(g0, g1):
     """Sign test: an upward crossing from a strictly negative ``g0``."""
     return g0 < 0.0 and g1 >= 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def arm_touching(cs, touch_arm, g, armed):
     """Arm the gap events of open sites that start a state touching the base.
 
@@ -114,18 +114,24 @@ BS_A, BS_FA, BS_B, BS_FB, BS_C, BS_FC, BS_D, BS_E = range(8)
 BRENT_MAX_ITER = 200
 
 
-@njit(cache=True)
-def brent_start(ta, tb, ga, gb):
-    """Iteration state of Brent's method on a bracket ``ga < 0 <= gb``."""
-    st = np.empty(8)
+@njit(cache=True, _nrt=False)
+def brent_init(st, ta, tb, ga, gb):
+    """Put the iteration state of Brent's method on a bracket ``ga < 0 <= gb`` in ``st`` (8)."""
     st[BS_A], st[BS_FA] = ta, ga
     st[BS_B], st[BS_FB] = tb, gb
     st[BS_C], st[BS_FC] = ta, ga
     st[BS_D] = st[BS_E] = tb - ta
-    return st
 
 
 @njit(cache=True)
+def brent_start(ta, tb, ga, gb):
+    """Iteration state of Brent's method on a bracket ``ga < 0 <= gb`` (a new array)."""
+    st = np.empty(8)
+    brent_init(st, ta, tb, ga, gb)
+    return st
+
+
+@njit(cache=True, _nrt=False)
 def brent_propose(st, xtol):
     """One Brent step: ``(True, b)`` when converged, else ``(False, t)`` with the next point.
 
@@ -178,7 +184,7 @@ def brent_propose(st, xtol):
     return False, b
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def brent_result(st):
     """The located time: the last point, or the bracket's other end, whichever has ``g >= 0``."""
     return st[BS_B] if st[BS_FB] >= 0.0 else st[BS_C]
@@ -213,7 +219,7 @@ def first_event(roots, mask):
     return best
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def seated_moment(site, y, aX, aY, P):
     """Moment about the site's contact point of gravity and d'Alembert force."""
     _, s1, _, _, _ = closest_contact(site, y[0], y[1], y[2])
@@ -223,7 +229,7 @@ def seated_moment(site, y, aX, aY, P):
     return (y[0] - px) * fy - (y[1] - py) * fx
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def face_margin(S, k, feat, y):
     """Event value of the finite face of closed site k (< 0 while it holds).
 
@@ -243,7 +249,7 @@ def face_margin(S, k, feat, y):
     return hi - s1u if feat == CORNER_HI else s1u - lo
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def event_values(cs, sig, feat, y, aX, aY, P, S, enabled, g, ydot, lam, wk):
     """Fill ``g`` (NEV) for the state ``y``; ``ydot`` and ``lam`` get its rates and forces.
 

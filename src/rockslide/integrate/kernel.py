@@ -24,7 +24,7 @@ from ..dynamics.reduced import new_work
 from ..dynamics.state import ERR_DIM, IDF, IDI, IW, NERR, NQ, NSITE, NY, OPEN, P_G, P_I, P_M, STICK, s_index
 from ..excitation import exc_eval
 from .events import (
-    BRENT_MAX_ITER, BS_FB, NEV, arm_touching, brent_propose, brent_result, brent_start, event_values, first_crossing,
+    BRENT_MAX_ITER, BS_FB, NEV, arm_touching, brent_init, brent_propose, brent_result, brent_start, event_values, first_crossing,
     first_event,
 )  # fmt: skip
 
@@ -127,7 +127,7 @@ COL_FEAT = COL_SIG + NSITE
 ROW_WIDTH = COL_FEAT + NSITE
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _normal_row(site, y, k):
     """Gradient of the gap of closed site k in q: ``(n, r x n)``, and ``r`` (from G)."""
     i0 = s_index(k)
@@ -137,7 +137,7 @@ def _normal_row(site, y, k):
     return nx, ny, -nx * ay + ny * ax, ax, ay
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _site_params(site, y, k):
     """Contact parameters of closed site k from the closed-form nearest points.
 
@@ -153,7 +153,7 @@ def _site_params(site, y, k):
     return gap, nx, ny, -nx * ay + ny * ax
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def project(cs, feat, y, P, S, wk):
     """Put a state back on ``C = 0`` and ``C' = 0`` of its closed sites; return the residual.
 
@@ -271,7 +271,7 @@ def project(cs, feat, y, P, S, wk):
     return worst
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _mass_weighted_correction(Gm, mi0, mi2, v0, v1, y, off):
     """``y[off:off+3] -= Minv G^T (G Minv G^T)^-1 v`` for the two rows of ``G``, ``Minv = diag(mi0, mi0, mi2)``."""
     W00 = mi0 * (Gm[0, 0] * Gm[0, 0] + Gm[0, 1] * Gm[0, 1]) + mi2 * Gm[0, 2] * Gm[0, 2]
@@ -285,7 +285,7 @@ def _mass_weighted_correction(Gm, mi0, mi2, v0, v1, y, off):
     y[off + 2] -= mi2 * (Gm[0, 2] * m0 + Gm[1, 2] * m1)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def dense_eval(y0, K, Pd, h, theta, out):
     """Dense output ``y(t0 + theta h) = y0 + h sum_i K_i sum_j Pd_ij theta^(j+1)``."""
     ns, nd = Pd.shape
@@ -350,26 +350,26 @@ def locate_first(br, con, P, S, frc, xtol, stats):
     return k, t_e, y_e
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _track_theta(stats, th, t):
     if th > stats[ST_MAX_THETA]:
         stats[ST_MAX_THETA] = th
         stats[ST_T_MAX_THETA] = t
 
 
-@njit(cache=True)
-def track_tilt(t0, h, y0, K, Pd, ta, tb, wa, wb, y, stats):
+@njit(cache=True, _nrt=False)
+def track_tilt(t0, h, y0, K, Pd, ta, tb, wa, wb, y, bst, stats):
     """Add the tilt at a turning point (``theta' = 0``) between ``ta`` and ``tb`` to the running maximum.
 
     ``wa``, ``wb``: ``theta'`` at the ends; where it changes sign the turning
-    point is located on the dense output (Brent), so that the largest tilt is
-    the peak itself, not the nearest sample.
+    point is located on the dense output (Brent, state in ``bst``), so that
+    the largest tilt is the peak itself, not the nearest sample.
     """
     if not (wa * wb < 0.0):
         return
     # the root of s * theta' with s making the values cross upwards
     sg = 1.0 if wa < 0.0 else -1.0
-    bst = brent_start(ta, tb, sg * wa, sg * wb)
+    brent_init(bst, ta, tb, sg * wa, sg * wb)
     for _ in range(BRENT_MAX_ITER):
         done, tk = brent_propose(bst, PEAK_XTOL)
         if done:
@@ -386,6 +386,7 @@ def partial_step_stats(t0, h, y0, K, Pd, t_e, n_sub, stats):
     """Add the part ``[t0, t_e]`` of an event's step to the running maxima (tilt, with its turning points)."""
     y = np.empty(NY)
     yp = np.empty(NY)
+    bst = np.empty(8)
     ta = t0
     wa = y0[NQ + 2]
     for j in range(1, n_sub + 2):
@@ -393,19 +394,19 @@ def partial_step_stats(t0, h, y0, K, Pd, t_e, n_sub, stats):
         dense_eval(y0, K, Pd, h, (ts - t0) / h, y)
         _track_theta(stats, abs(y[2]), ts)
         wb = y[NQ + 2]
-        track_tilt(t0, h, y0, K, Pd, ta, ts, wa, wb, yp, stats)
+        track_tilt(t0, h, y0, K, Pd, ta, ts, wa, wb, yp, bst, stats)
         ta = ts
         wa = wb
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def energy_terms(y, P):
     """Kinetic and potential energy of a state (base frame)."""
     T = 0.5 * P[P_M] * (y[NQ] * y[NQ] + y[NQ + 1] * y[NQ + 1]) + 0.5 * P[P_I] * y[NQ + 2] * y[NQ + 2]
     return T, P[P_M] * P[P_G] * y[1]
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def energy_check(y, P, stats):
     """Track the energy balance ``T + V - W + D_f + D_i = E_0`` (MODEL.md section 8)."""
     T, V = energy_terms(y, P)
@@ -414,7 +415,7 @@ def energy_check(y, P, stats):
     stats[ST_ESCALE] = max(stats[ST_ESCALE], T, abs(V - stats[ST_V0]), abs(y[IW]))
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _track(stats, slot, value, t):
     if value > stats[slot]:
         stats[slot] = value
@@ -460,6 +461,7 @@ def advance(y, t, t_end, h, con, P, S, frc, tab, ctl, rec, br):
     G = np.empty((nsamp, NEV))
     ths = np.empty(nsamp)
     oms = np.empty(nsamp)
+    bst = np.empty(8)
     inv = np.empty((nsamp, 3))
     wk = new_work()
     # event values at the start
@@ -588,7 +590,7 @@ def advance(y, t, t_end, h, con, P, S, frc, tab, ctl, rec, br):
             ts = t + h * j / (n_sub + 1.0)
             _track_theta(stats, ths[j], ts)
             if j > 0:
-                track_tilt(t, h, y, K, Pd, t + h * (j - 1) / (n_sub + 1.0), ts, oms[j - 1], oms[j], ytmp, stats)
+                track_tilt(t, h, y, K, Pd, t + h * (j - 1) / (n_sub + 1.0), ts, oms[j - 1], oms[j], ytmp, bst, stats)
             _track(stats, ST_PEN, inv[j, 0], ts)
             _track(stats, ST_PULL, inv[j, 1], ts)
             _track(stats, ST_CONE, inv[j, 2], ts)
