@@ -28,6 +28,10 @@ from ..errors import ParameterError
 # names starting with "_" are skipped by Parquet dataset readers
 META = "_sweep.json"
 JOURNAL = "_journal.jsonl"
+#: every row reaches the operating system as it completes (a killed process
+#: loses nothing); the disk itself is synced at most this often (s), which
+#: bounds what a power failure can take
+SYNC_EVERY = 1.0
 LOCK = "_lock"
 FORMAT = "rockslide-store"
 VERSION = 1
@@ -113,6 +117,7 @@ class RunStore:
             os.replace(tmp, self.path / META)
         self._journal = None
         self._last_fold = time.monotonic()
+        self._last_sync = time.monotonic()
         self._check_parts()
         self.compact()
 
@@ -218,7 +223,9 @@ class RunStore:
             self._journal = open(self.path / JOURNAL, "a", encoding="utf-8")
         self._journal.write(json.dumps({k: _clean(v) for k, v in row.items()}) + "\n")
         self._journal.flush()
-        os.fsync(self._journal.fileno())
+        if time.monotonic() - self._last_sync > SYNC_EVERY:
+            os.fsync(self._journal.fileno())
+            self._last_sync = time.monotonic()
         if time.monotonic() - self._last_fold > self.fold_every:
             self.fold()
 
