@@ -83,6 +83,27 @@ def arm_touching(cs, touch_arm, g, armed):
             armed[EV_GAP + k] = True
 
 
+@njit(cache=True, _nrt=False)
+def first_crossing_into(G, armed, arm, mask):
+    """:func:`first_crossing` into given arrays: ``arm`` (scratch) and ``mask``; returns ``j``."""
+    ns, ne = G.shape
+    for k in range(ne):
+        arm[k] = armed[k]
+        mask[k] = False
+    for j in range(ns - 1):
+        hit = False
+        for k in range(ne):
+            if arm[k] and crossed(G[j, k], G[j + 1, k]):
+                mask[k] = True
+                hit = True
+        if hit:
+            return j
+        for k in range(ne):
+            if G[j + 1, k] < 0.0:
+                arm[k] = True
+    return -1
+
+
 @njit(cache=True)
 def first_crossing(G, armed):
     """First sub-interval ``j`` (samples ``j`` to ``j+1``) with a crossing.
@@ -91,21 +112,10 @@ def first_crossing(G, armed):
     the events crossing in it, or ``(-1, mask)`` when none crosses.  An
     event becomes armed at a sample where it is strictly negative.
     """
-    ns, ne = G.shape
-    arm = armed.copy()
-    mask = np.zeros(ne, dtype=np.bool_)
-    for j in range(ns - 1):
-        hit = False
-        for k in range(ne):
-            if arm[k] and crossed(G[j, k], G[j + 1, k]):
-                mask[k] = True
-                hit = True
-        if hit:
-            return j, mask
-        for k in range(ne):
-            if G[j + 1, k] < 0.0:
-                arm[k] = True
-    return -1, mask
+    arm = np.empty(G.shape[1], dtype=np.bool_)
+    mask = np.empty(G.shape[1], dtype=np.bool_)
+    j = first_crossing_into(G, armed, arm, mask)
+    return j, mask
 
 
 # slots of the Brent iteration state (see brent_start)

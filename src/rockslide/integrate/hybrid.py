@@ -199,6 +199,7 @@ class _Run:
             np.empty(NY), np.empty((len(self.tab.b), NY)), self.tab.Pd, np.empty((2, NEV)), np.empty(4),
             np.zeros(NEV, dtype=np.bool_), self.ctl.n_sub,
         )  # fmt: skip
+        armed = np.zeros(NEV, dtype=np.bool_)  # set by advance from the start of each state
         same_time = 0
         last_switch = -1.0
         self.save(t, y, st)
@@ -206,8 +207,6 @@ class _Run:
             h = self.restart_step(st, y, t)
         while True:
             self.set_enabled(st)
-            g0 = self.chooser.event_vector(st, y, t, self.enabled)
-            armed = (g0 < 0.0) & self.enabled
             con = kn.Contact(st.cs, st.sig, st.feat, self.enabled, armed, self.touch_arm)
             code, t, h = kn.advance(y, t, self.duration, h, con, self.P, self.S, self.frc, self.tab, self.ctl, self.rec, br)
             self.t_now = t

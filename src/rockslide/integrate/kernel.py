@@ -24,8 +24,8 @@ from ..dynamics.reduced import new_work
 from ..dynamics.state import ERR_DIM, IDF, IDI, IW, NERR, NQ, NSITE, NY, OPEN, P_G, P_I, P_M, STICK, s_index
 from ..excitation import exc_eval
 from .events import (
-    BRENT_MAX_ITER, BS_FB, NEV, arm_touching, brent_init, brent_propose, brent_result, brent_start, event_values, first_crossing,
-    first_event,
+    BRENT_MAX_ITER, BS_FB, NEV, arm_touching, brent_init, brent_propose, brent_result, brent_start, event_values,
+    first_crossing_into, first_event,
 )  # fmt: skip
 
 # codes returned by advance
@@ -436,8 +436,9 @@ def advance(y, t, t_end, h, con, P, S, frc, tab, ctl, rec, br):
     feat]`` is written to ``rec.buf`` per accepted step at most every
     ``rec.save_dt`` (``save_dt < 0``: none).  Returns ``(code, t, h)``;
     with ``code == EVENT`` the step in ``br`` holds a crossing between its
-    samples ``br.tsub[BR_TA]`` and ``br.tsub[BR_TB]``.  ``y`` and
-    ``con.armed`` are updated; ``con.touch_arm``: see
+    samples ``br.tsub[BR_TA]`` and ``br.tsub[BR_TB]``.  ``y`` is updated and
+    ``con.armed`` set: an event is armed where its value at the start is
+    negative, and later once a sample of it is; ``con.touch_arm``: see
     :func:`~rockslide.integrate.events.arm_touching`.  No step spans a time
     of ``frc.breaks`` (where the excitation is not smooth);
     ``frc.i_break[0]`` is the index of the next one.
@@ -462,11 +463,16 @@ def advance(y, t, t_end, h, con, P, S, frc, tab, ctl, rec, br):
     ths = np.empty(nsamp)
     oms = np.empty(nsamp)
     bst = np.empty(8)
+    arm_scratch = np.empty(NEV, dtype=np.bool_)
+    mask = np.empty(NEV, dtype=np.bool_)
     inv = np.empty((nsamp, 3))
     wk = new_work()
     # event values at the start
     aX, aY = exc_eval(t, ekind, epar, etab)
     pen, pull, cone = event_values(cs, sig, feat, y, aX, aY, P, S, enabled, g, yd, lam, wk)
+    # an event is armed once its value is seen strictly negative: here at the start
+    for k in range(NEV):
+        armed[k] = enabled[k] and g[k] < 0.0
     arm_touching(cs, con.touch_arm, g, armed)
     g_start = g.copy()
     inv_start = np.array([pen, pull, cone])
@@ -565,7 +571,7 @@ def advance(y, t, t_end, h, con, P, S, frc, tab, ctl, rec, br):
             inv[j, 2] = cone
             for k in range(NEV):
                 G[j, k] = g[k]
-        jc, mask = first_crossing(G, armed)
+        jc = first_crossing_into(G, armed, arm_scratch, mask)
         if jc >= 0:
             for m in range(NY):
                 br.y0[m] = y[m]

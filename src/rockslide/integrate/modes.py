@@ -398,12 +398,6 @@ class ModeChooser:
         accelerations(st.cs, st.sig, st.feat, y, aX, aY, self.P, self.S, yd, lam, self.wk)
         return yd, lam
 
-    def event_vector(self, st, y, t, enabled):
-        aX, aY = self.acc(t)
-        g = np.empty(NEV)
-        event_values(st.cs, st.sig, st.feat, y, aX, aY, self.P, self.S, enabled, g, np.empty(NY), np.empty((NSITE, 2)), self.wk)
-        return g
-
     # --- the enumeration -----------------------------------------------------
     def choose(self, y, t, old: ContactState):
         """A consistent contact state for ``(t, y)`` and the state projected onto it."""
