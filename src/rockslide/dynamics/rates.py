@@ -30,9 +30,7 @@ def _full_solve(cs, sig, feat, y, aX, aY, P, S, ydot, lam):
     for k in range(NSITE):
         i0 = s_index(k)
         if cs[k] == OPEN:
-            ydot[NQ + i0] = 0.0
-            ydot[NQ + i0 + 1] = 0.0
-            continue
+            continue  # its rates stay as the caller zeroed them
         js = lay[k, L_S]
         if lay[k, L_NS] == 2:
             ydot[NQ + i0] = z[js]

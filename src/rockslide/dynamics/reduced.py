@@ -228,7 +228,7 @@ def _reduced_solve(cs, sig, sn, feat, y, aX, aY, P, S, lam, wk, ydot):
 def solve_rates(cs, sig, feat, y, aX, aY, P, S, ydot, lam, wk):
     """``q''``, ``s''`` and the contact forces of a state with closed sites (not seated).
 
-    Fills ``ydot[NQ:2 NQ]`` and ``lam[k] = (lam_n, lam_t)``.  A bilateral
+    Fills ``ydot[NQ:2 NQ]`` (zeroed by the caller) and ``lam[k] = (lam_n, lam_t)``.  A bilateral
     pivot in slip that is pulled (``lam_n < 0``) has friction
     ``mu |lam_n|``: solved again with ``sn = -1``.  A site without a normal
     direction (a degenerate profile pair) gives NaN.
@@ -252,9 +252,6 @@ def solve_rates(cs, sig, feat, y, aX, aY, P, S, ydot, lam, wk):
             lam[k, 1] = math.nan
         return
     for k in range(NSITE):
-        i0 = s_index(k)
         if cs[k] == OPEN:
-            ydot[NQ + i0] = 0.0
-            ydot[NQ + i0 + 1] = 0.0
-            continue
+            continue  # its rates stay as the caller zeroed them
         _sdd(S[k, feat[k]], k, ydot[NQ], ydot[NQ + 1], ydot[NQ + 2], wk.J, ydot)
