@@ -40,8 +40,9 @@ def _full_solve(cs, sig, feat, y, aX, aY, P, S, ydot, lam):
             ydot[NQ + i0 + 1] = z[js]
 
 
-@njit(cache=True, inline="always")
-def _rates(cs, sig, feat, y, aX, aY, P, S, ydot, lam, wk, full):
+@njit(cache=True, inline="always", _nrt=False)
+def _start(cs, y, aX, aY, P, ydot, lam):
+    """Rates of the positions, and the whole of the seated body and free flight; whether a solve is needed."""
     for i in range(NQ):
         ydot[i] = y[NQ + i]
         ydot[NQ + i] = 0.0
@@ -55,9 +56,8 @@ def _rates(cs, sig, feat, y, aX, aY, P, S, ydot, lam, wk, full):
         for k in range(NSITE):
             lam[k, 0] = math.nan
             lam[k, 1] = math.nan
-        return
-    M = P[P_M]
-    ydot[IW] = -M * (aX * y[NQ] + aY * y[NQ + 1])
+        return False
+    ydot[IW] = -P[P_M] * (aX * y[NQ] + aY * y[NQ + 1])
     if mode == FLIGHT:
         for i in range(3, NQ):
             ydot[i] = 0.0
@@ -66,11 +66,13 @@ def _rates(cs, sig, feat, y, aX, aY, P, S, ydot, lam, wk, full):
         for k in range(NSITE):
             lam[k, 0] = 0.0
             lam[k, 1] = 0.0
-        return
-    if full:
-        _full_solve(cs, sig, feat, y, aX, aY, P, S, ydot, lam)
-    else:
-        solve_rates(cs, sig, feat, y, aX, aY, P, S, ydot, lam, wk)
+        return False
+    return True
+
+
+@njit(cache=True, inline="always", _nrt=False)
+def _finish(cs, sig, feat, y, S, ydot, lam):
+    """Parameter rates of the sites, and the rates of the friction dissipation and of the slip."""
     diss = 0.0
     slip = 0.0
     n_slip = 0
@@ -103,13 +105,17 @@ def accelerations(cs, sig, feat, y, aX, aY, P, S, ydot, lam, wk):
     integrals: the power of the d'Alembert force, the friction dissipation
     ``-sum f_T,k v_t,k`` and the slip speed (the mean over the sliding sites).
     """
-    _rates(cs, sig, feat, y, aX, aY, P, S, ydot, lam, wk, False)
+    if _start(cs, y, aX, aY, P, ydot, lam):
+        solve_rates(cs, sig, feat, y, aX, aY, P, S, ydot, lam, wk)
+        _finish(cs, sig, feat, y, S, ydot, lam)
 
 
 @njit(cache=True)
 def accelerations_full(cs, sig, feat, y, aX, aY, P, S, ydot, lam):
     """:func:`accelerations` by the dense augmented solve (the reference path)."""
-    _rates(cs, sig, feat, y, aX, aY, P, S, ydot, lam, new_work(), True)
+    if _start(cs, y, aX, aY, P, ydot, lam):
+        _full_solve(cs, sig, feat, y, aX, aY, P, S, ydot, lam)
+        _finish(cs, sig, feat, y, S, ydot, lam)
 
 
 def state_rates(cs, sig, feat, y, aX, aY, P, S):
