@@ -135,8 +135,9 @@ class DaskExecutor:
         tasks = list(tasks)
         if not tasks:
             return
-        n_workers = max(1, len(self.client.scheduler_info().get("workers", {})))
-        chunks = batches(tasks, n_workers)
+        # the threads of all workers run tasks at once: about eight chunks for each
+        slots = max(1, sum(self.client.nthreads().values()))
+        chunks = batches(tasks, slots)
         futures = self.client.map(run_batch, [fn] * len(chunks), chunks, pure=False)
         for fut in as_completed(futures):
             yield from fut.result()
