@@ -42,8 +42,9 @@ def seated_slide_drive(S, feat, y, aX, aY, M, I, g, mu0):
     acceleration ``a`` along ``u`` and the normal forces.  The body stays put
     while ``sigma a <= 0`` for both senses; the largest ``sigma a`` is
     returned (rad/s^2 or m/s^2 along ``u``), negative when the sliding mode
-    would need a pulling contact.  Also returns the slip direction of
-    each site along its tangent in that sense, ``(drive, sig_A, sig_B)``.
+    would need a pulling contact, ``-inf`` when no sense has a solution
+    (degenerate sites).  Also returns the slip direction of each site along
+    its tangent in that sense, ``(drive, sig_A, sig_B)``.
     """
     # per site: contact point relative to G (r), normal n and tangent t = (ny, -nx);
     # the rows of the normal gaps in q: N_k = (n, r x n)
@@ -60,6 +61,8 @@ def seated_slide_drive(S, feat, y, aX, aY, M, I, g, mu0):
     u1 = Na[2] * Nb[0] - Na[0] * Nb[2]
     u2 = Na[0] * Nb[1] - Na[1] * Nb[0]
     un = math.sqrt(u0 * u0 + u1 * u1 + u2 * u2)
+    if not un > 0.0:
+        return -math.inf, 0.0, 0.0  # the two normal rows coincide: no motion keeps both sites closed
     u0, u1, u2 = u0 / un, u1 / un, u2 / un
     F0, F1, F2 = -M * aX, -M * (g + aY), 0.0
     # tangential velocity of each site along u
@@ -78,6 +81,8 @@ def seated_slide_drive(S, feat, y, aX, aY, M, I, g, mu0):
         a01, a11, a21 = -fxa, -fya, -(-rya * fxa + rxa * fya)
         a02, a12, a22 = -fxb, -fyb, -(-ryb * fxb + rxb * fyb)
         det = a00 * (a11 * a22 - a12 * a21) - a01 * (a10 * a22 - a12 * a20) + a02 * (a10 * a21 - a11 * a20)
+        if det == 0.0:
+            continue  # this sense has no solution with both sites at their friction limit
         # Cramer's rule for the acceleration along sigma u and the two normal forces
         z0 = (F0 * (a11 * a22 - a12 * a21) - a01 * (F1 * a22 - a12 * F2) + a02 * (F1 * a21 - a11 * F2)) / det
         z1 = (a00 * (F1 * a22 - a12 * F2) - F0 * (a10 * a22 - a12 * a20) + a02 * (a10 * F2 - F1 * a20)) / det

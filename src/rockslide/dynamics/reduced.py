@@ -173,6 +173,8 @@ def _reduced_solve(cs, sig, sn, feat, y, aX, aY, P, S, lam, wk, ydot):
             usite = (usite[0], k)
             ukind = (ukind[0], 1)
             m += 1
+    if m == 0:
+        return False  # no closed site: nothing to solve (free flight is not a solve)
     # rows h, columns c and right-hand sides r of the (at most 2) unknowns
     h, c, rr = wk.h, wk.c, wk.r
     for i in range(m):

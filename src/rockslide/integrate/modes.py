@@ -402,6 +402,7 @@ class ModeChooser:
     def choose(self, y, t, old: ContactState):
         """A consistent contact state for ``(t, y)`` and the state projected onto it."""
         kind, par, tab, _, _ = self.exc_pack
+        y0 = y
         y = np.array(y, dtype=float)
         cs = np.empty(NSITE, dtype=np.int64)
         sig = np.empty(NSITE)
@@ -413,7 +414,7 @@ class ModeChooser:
             return ContactState(cs, sig, feat), y
         if outcome == BELOW_BASE:
             raise Inconsistent(f"Site {self.model.sites[k].name} is {-gap:.3g} m below the base at t = {t:.9g} s.")
-        touching = [self.model.sites[k].name for k in range(NSITE) if self._touching(k, y, old)]
+        touching = [self.model.sites[k].name for k in range(NSITE) if self._touching(k, y0, old)]
         why = (
             "the rolling pivot of the no-slide model needs a tangential force as its normal force vanishes"
             if not self.model.slide

@@ -2,7 +2,9 @@
 
 The results "file" is a Parquet dataset directory (``pandas.read_parquet``
 reads it whole).  Each finished run is appended at once as one JSON line to
-``_journal.jsonl`` (flushed and synced), and the journal is folded into a new
+``_journal.jsonl`` (flushed to the operating system at once, so a killed
+process loses nothing; synced to the disk at most once a second while rows
+arrive, and when the journal is folded or closed), and the journal is folded into a new
 Parquet part every few seconds and when the sweep ends.  A run is therefore
 on disk as soon as it completes; a line cut short by a kill is ignored.
 ``_sweep.json`` records the store's format version and the inputs, so that
@@ -29,8 +31,9 @@ from ..errors import ParameterError
 META = "_sweep.json"
 JOURNAL = "_journal.jsonl"
 #: every row reaches the operating system as it completes (a killed process
-#: loses nothing); the disk itself is synced at most this often (s), which
-#: bounds what a power failure can take
+#: loses nothing); the disk itself is synced when a row arrives this long (s)
+#: after the last sync, and at every fold and close (a sync per row would cost
+#: more than a short run)
 SYNC_EVERY = 1.0
 LOCK = "_lock"
 FORMAT = "rockslide-store"
@@ -232,6 +235,8 @@ class RunStore:
     def fold(self) -> None:
         """Move the journal's rows into a new Parquet part."""
         if self._journal is not None:
+            self._journal.flush()
+            os.fsync(self._journal.fileno())
             self._journal.close()
             self._journal = None
         journal = self.path / JOURNAL

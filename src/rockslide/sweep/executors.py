@@ -19,7 +19,9 @@ from ..errors import ParameterError
 
 #: runs per task sent to a worker at most: enough to make the cost of sending
 #: a task small against the runs, few enough that results stream back steadily
-MAX_BATCH = 16
+#: (a chunk's rows return together: a killed worker loses the finished runs of
+#: the chunk it was running, at most MAX_BATCH - 1, well under a second of work)
+MAX_BATCH = 8
 
 
 def batches(tasks: list, workers: int) -> list[list]:
