@@ -76,7 +76,9 @@ class ImpactOutcome:
 
 
 def kinetic(qd, Mdiag) -> float:
-    return 0.5 * float(np.sum(Mdiag * qd * qd))
+    """Kinetic energy ``qd^T M qd / 2`` for the diagonal ``M`` (three terms: plain floats are faster than NumPy)."""
+    a, b, c = float(qd[0]), float(qd[1]), float(qd[2])
+    return 0.5 * (float(Mdiag[0]) * a * a + float(Mdiag[1]) * b * b + float(Mdiag[2]) * c * c)
 
 
 def _outcome(qd, v, Mdiag, frames, rows, P, regime, j, seated=False):
