@@ -16,12 +16,8 @@ from numba import njit
 from .geometry import body_point, closest_contact
 
 
-def sticks(lam_n: float, lam_t: float, mu0: float) -> bool:
-    """Whether the sticking solution respects the static friction cone."""
-    return abs(lam_t) <= mu0 * abs(lam_n)
-
-
-def slip_direction(lam_t_stick: float) -> float:
+@njit(cache=True, _nrt=False)
+def slip_direction(lam_t_stick):
     """Sign of the slip that starts when sticking needs ``lam_t_stick``.
 
     The body slides against the force that would have held it.

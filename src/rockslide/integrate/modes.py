@@ -35,7 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from ..contact.friction import seated_slide_drive
+from ..contact.friction import seated_slide_drive, slip_direction
 from ..contact.geometry import (
     CORNER_HI,
     CORNER_LO,
@@ -276,7 +276,7 @@ def choose_state(y, t, old_cs, old_feat, P, S, kind, par, tab, slide, acc_tol, c
                 sc = np.zeros(NSITE, dtype=np.int64)
                 sc[k] = STICK
                 accelerations(sc, np.zeros(NSITE), feat, y, aX, aY, P, S, yd, lam, wk)
-                d = -math.copysign(1.0, lam[k, 1])
+                d = slip_direction(lam[k, 1])
             else:
                 d = math.copysign(1.0, vts[k])
             if _try(cs, sig, _rocking(k, SLIP), d if k == 0 else 0.0, d if k == 1 else 0.0, ctx):
