@@ -204,7 +204,7 @@ class _Run:
         last_switch = -1.0
         self.save(t, y, st)
         if self.solver.adaptive:
-            h = self.restart_step(st, y, t)
+            h = -h  # advance takes the first step of a state short enough to see the next switch
         while True:
             self.set_enabled(st)
             con = kn.Contact(st.cs, st.sig, st.feat, self.enabled, armed, self.touch_arm)
@@ -247,7 +247,7 @@ class _Run:
             kn.energy_check(y, self.P, self.stats)
             self.save(t_e, y, st)
             if self.solver.adaptive:
-                h = self.restart_step(st, y, t_e)
+                h = -self.solver.first_step()
         if code == kn.REACHED_END or code == kn.STEP_FAILED:
             self.y_last = y
         self.flush()
@@ -323,22 +323,6 @@ class _Run:
         new, y = self.chooser.choose(y, t, st)
         self.log_transition(t, st, new)
         return new, y
-
-    def restart_step(self, st, y, t):
-        """First step after a switch, short enough to see the next one.
-
-        After an impact the released site comes down again within about
-        ``2 |theta'| / |theta''|``: the first step takes a quarter of it, so
-        that the sign test sees the gap open before it closes.
-        """
-        h = self.solver.first_step()
-        mode, _ = mode_of(st.cs)
-        if mode not in (SEATED, FLIGHT):
-            yd, _ = self.chooser.forces(st, y, t)
-            w, a = abs(y[NQ + 2]), abs(yd[NQ + 2])
-            if w > 0.0 and a > 0.0:
-                h = min(h, max(0.25 * w / a, 1e-12))
-        return h
 
     def switch(self, k, st: ContactState, y, t):
         """Next ``(state, y)`` after event k; ``None`` if overturned."""

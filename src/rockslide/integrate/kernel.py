@@ -21,7 +21,9 @@ from ..contact.geometry import BODY, base_normal, closest_contact, n_params, pro
 from ..contact.jacobians import J_C, J_Q, J_S, constraint_rows, n_rows
 from ..dynamics.rates import accelerations
 from ..dynamics.reduced import new_work
-from ..dynamics.state import ERR_DIM, IDF, IDI, IW, NERR, NQ, NSITE, NY, OPEN, P_G, P_I, P_M, STICK, s_index
+from ..dynamics.state import (
+    ERR_DIM, FLIGHT, IDF, IDI, IW, NERR, NQ, NSITE, NY, OPEN, P_G, P_I, P_M, SEATED, STICK, mode_of, s_index,
+)  # fmt: skip
 from ..excitation import exc_eval
 from .events import (
     BRENT_MAX_ITER, BS_FB, NEV, arm_touching, brent_init, brent_propose, brent_result, brent_start, event_values,
@@ -50,6 +52,9 @@ ERR_FAILED = 1e10
 STEP_STRETCH = 1.01
 #: time tolerance (s) of a turning point of the tilt (the largest |theta|)
 PEAK_XTOL = 1e-12
+# the first step after a switch: this fraction of |theta'| / |theta''|, not below RESTART_H_MIN (s)
+RESTART_FRACTION = 0.25
+RESTART_H_MIN = 1e-12
 # Recorder.pos slots: rows written, time of the last one
 REC_N, REC_LAST = 0, 1
 # Bracket.tsub slots: the crossing's sub-interval [TA, TB], the step's start and size
@@ -434,7 +439,9 @@ def advance(y, t, t_end, h, con, P, S, frc, tab, ctl, rec, br):
 
     Accepted steps end with a projected state; one row ``[t, y, cs, sig,
     feat]`` is written to ``rec.buf`` per accepted step at most every
-    ``rec.save_dt`` (``save_dt < 0``: none).  Returns ``(code, t, h)``;
+    ``rec.save_dt`` (``save_dt < 0``: none).  ``h < 0`` asks for the first
+    step after a switch: at most ``-h``, and short enough to see the next
+    switch (see the code).  Returns ``(code, t, h)``;
     with ``code == EVENT`` the step in ``br`` holds a crossing between its
     samples ``br.tsub[BR_TA]`` and ``br.tsub[BR_TB]``.  ``y`` is updated and
     ``con.armed`` set: an event is armed where its value at the start is
@@ -479,6 +486,16 @@ def advance(y, t, t_end, h, con, P, S, frc, tab, ctl, rec, br):
     # the event functions need the rates of the state they test: those at a
     # step's end are the first stage of the next step (explicit RK: c[0] = 0)
     k0 = yd.copy()
+    if h < 0.0:
+        # the first step after a switch: after an impact the released site comes
+        # down again within about 2 |theta'| / |theta''|; a step of a quarter of
+        # that lets the sign test see the gap open before it closes
+        h = -h
+        mode, _ = mode_of(cs)
+        w = abs(y[NQ + 2])
+        a = abs(yd[NQ + 2])
+        if mode != SEATED and mode != FLIGHT and w > 0.0 and a > 0.0:
+            h = min(h, max(RESTART_FRACTION * w / a, RESTART_H_MIN))
     while True:
         if t >= t_end:
             return REACHED_END, t, h
