@@ -73,7 +73,9 @@ class _Run:
         self.events: list[Event] = []
         self.rows: list[np.ndarray] = []
         self.stats = np.zeros(kn.NSTATS)
-        self.rec = kn.Recorder(np.zeros((BUF_ROWS, kn.ROW_WIDTH)), save_dt, self.stats, np.zeros(2))
+        # a run that saves no states (a sweep's summary-only run) needs no buffer
+        rows = BUF_ROWS if save_dt >= 0 else 1
+        self.rec = kn.Recorder(np.zeros((rows, kn.ROW_WIDTH)), save_dt, self.stats, np.zeros(2))
         self.stats[kn.ST_PEN] = self.stats[kn.ST_PULL] = self.stats[kn.ST_CONE] = -math.inf
         self.t_first_negative_lam_n = None
         self.t_static_limit = None

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import inspect
 import math
 
@@ -99,7 +100,7 @@ def preset(name: str, slide: bool = True, **overrides) -> Model:
     if name not in PRESETS:
         raise ParameterError("preset", name, "one of " + ", ".join(PRESETS))
     allowed = preset_parameters(name)
-    defaults = inspect.signature(PRESETS[name]).parameters
+    defaults = _signature(name)
     clean = {}
     for key, value in overrides.items():
         if key not in allowed:
@@ -114,8 +115,14 @@ def preset(name: str, slide: bool = True, **overrides) -> Model:
     return PRESETS[name](slide=slide, **clean)
 
 
+@functools.lru_cache(maxsize=None)
+def _signature(name: str):
+    # read once per preset: a sweep builds its model for every run
+    return inspect.signature(PRESETS[name]).parameters
+
+
 def preset_parameters(name: str) -> list[str]:
     """Names of the parameters a preset accepts as overrides."""
     if name not in PRESETS:
         raise ParameterError("preset", name, "one of " + ", ".join(PRESETS))
-    return [p for p in inspect.signature(PRESETS[name]).parameters if p != "slide"]
+    return [p for p in _signature(name) if p != "slide"]
