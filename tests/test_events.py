@@ -74,3 +74,25 @@ def test_first_event_picks_the_earliest_root():
     mask = np.array([True, True, False, False])
     assert first_event(roots, mask) == 1
     assert first_event(roots, np.zeros(4, dtype=bool)) == -1
+
+
+def test_largest_tilt_is_the_turning_point_not_the_nearest_sample():
+    """On a dense output with theta(s) = s - s^2 and theta'(s) = 1 - 2 s (h = 1), the peak is 1/4 at s = 1/2."""
+    from rockslide.dynamics.state import NQ, NY
+    from rockslide.integrate import kernel as kn
+
+    y0 = np.zeros(NY)
+    y0[NQ + 2] = 1.0
+    K = np.zeros((2, NY))
+    K[0, 2] = 1.0  # theta: s - s^2
+    K[1, NQ + 2] = 1.0  # theta': 1 - 2 s
+    Pd = np.array([[1.0, -1.0], [-2.0, 0.0]])
+    stats = np.zeros(kn.NSTATS)
+    # samples at 0.3 and 0.9 bracket the turning point; neither is the peak
+    kn.track_tilt(0.0, 1.0, y0, K, Pd, 0.3, 0.9, 0.4, -0.8, np.empty(NY), np.empty(8), stats)
+    assert stats[kn.ST_MAX_THETA] == pytest.approx(0.25, abs=1e-15)
+    assert stats[kn.ST_T_MAX_THETA] == pytest.approx(0.5, abs=1e-11)
+    # no sign change of theta' between the samples: nothing is located
+    stats2 = np.zeros(kn.NSTATS)
+    kn.track_tilt(0.0, 1.0, y0, K, Pd, 0.1, 0.3, 0.8, 0.4, np.empty(NY), np.empty(8), stats2)
+    assert stats2[kn.ST_MAX_THETA] == 0.0

@@ -177,3 +177,15 @@ def test_progress_lines_when_not_a_terminal(tmp_path):
     assert "runs/s" in proc.stdout and "done in" in proc.stdout
     quiet = subprocess.run(_cli_map(tmp_path / "q.parquet", "--quiet", "--fmax", "0.6"), capture_output=True, text=True, timeout=600)
     assert quiet.returncode == 0 and quiet.stdout == ""
+
+
+def test_batches_cover_every_task_once_in_order_and_stay_small():
+    from rockslide.sweep.executors import MAX_BATCH, batches
+
+    for n, workers in ((0, 2), (1, 2), (15, 2), (1000, 2), (1000, 64), (37, 1)):
+        tasks = list(range(n))
+        chunks = batches(tasks, workers)
+        assert [t for c in chunks for t in c] == tasks
+        assert all(1 <= len(c) <= MAX_BATCH for c in chunks)
+        if n >= 8 * workers * MAX_BATCH:
+            assert max(len(c) for c in chunks) == MAX_BATCH  # large sweeps send full chunks
