@@ -24,8 +24,10 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
 from ..errors import ParameterError, check_range
+from .geometry import body_point, closest_contact, nearest_feature
 
 #: a normal velocity below -V_TOL (m/s) is an approach
 V_TOL = 1e-9
@@ -362,20 +364,36 @@ def parse_impact(value) -> ImpactLaw:
     raise ParameterError("impact", value, IMPACT_SPECS)
 
 
-def contact_frames(model, S, q, feat=None) -> list:
-    """The contact frames of every site of ``model`` at pose ``q = (X, Y, theta)``."""
-    from .geometry import body_point, closest_contact, nearest_feature
+@njit(cache=True, _nrt=False)
+def frame_data(S, X, Y, theta, feat, out):
+    """Per site k into ``out[k]``: contact point relative to G, base normal and gap.
 
-    frames = []
-    for k, site in enumerate(model.sites):
-        if feat is None:
-            f, gap, s1, _, nx, ny = nearest_feature(S, k, q[0], q[1], q[2])
+    ``feat[k] < 0``: the site's nearest feature, else that feature.
+    """
+    for k in range(S.shape[0]):
+        if feat[k] < 0:
+            f, gap, s1, _, nx, ny = nearest_feature(S, k, X, Y, theta)
         else:
             f = feat[k]
-            gap, s1, _, nx, ny = closest_contact(S[k, f], q[0], q[1], q[2])
-        px, py, _, _ = body_point(S[k, f], q[0], q[1], q[2], s1)
-        frames.append(ContactFrame(site.name, np.array([px - q[0], py - q[1]]), np.array([nx, ny]), gap <= GAP_CLOSE))
-    return frames
+            gap, s1, _, nx, ny = closest_contact(S[k, f], X, Y, theta)
+        px, py, _, _ = body_point(S[k, f], X, Y, theta, s1)
+        out[k, 0] = px - X
+        out[k, 1] = py - Y
+        out[k, 2] = nx
+        out[k, 3] = ny
+        out[k, 4] = gap
+
+
+def contact_frames(model, S, q, feat=None) -> list:
+    """The contact frames of every site of ``model`` at pose ``q = (X, Y, theta)``."""
+    n = len(model.sites)
+    fe = np.full(n, -1, dtype=np.int64) if feat is None else np.asarray(feat, dtype=np.int64)
+    out = np.empty((n, 5))
+    frame_data(S, float(q[0]), float(q[1]), float(q[2]), fe, out)
+    return [
+        ContactFrame(site.name, out[k, 0:2].copy(), out[k, 2:4].copy(), bool(out[k, 4] <= GAP_CLOSE))
+        for k, site in enumerate(model.sites)
+    ]
 
 
 def impact(model, q, v, site, law=None) -> ImpactOutcome:
