@@ -245,8 +245,7 @@ class _Run:
             st, y = out
             if not (EV_GAP <= k < EV_GAP + NSITE):
                 self.touch_arm[:] = True
-            y = np.ascontiguousarray(y, dtype=float)
-            kn.energy_check(y, self.P, self.stats)
+            y = np.ascontiguousarray(y, dtype=float)  # advance checks its energy balance at the start
             self.save(t_e, y, st)
             if self.solver.adaptive:
                 h = -self.solver.first_step()

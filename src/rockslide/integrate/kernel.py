@@ -474,7 +474,8 @@ def advance(y, t, t_end, h, con, P, S, frc, tab, ctl, rec, br):
     mask = np.empty(NEV, dtype=np.bool_)
     inv = np.empty((nsamp, 3))
     wk = new_work()
-    # event values at the start
+    # the energy balance and the event values at the start (the state after a switch)
+    energy_check(y, P, stats)
     aX, aY = exc_eval(t, ekind, epar, etab)
     pen, pull, cone = event_values(cs, sig, feat, y, aX, aY, P, S, enabled, g, yd, lam, wk)
     # an event is armed once its value is seen strictly negative: here at the start
