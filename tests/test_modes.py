@@ -370,3 +370,10 @@ def test_the_gap_is_continuous_past_the_end_of_a_face():
         f, gap, *_ = nearest_feature(S, 0, X0 - shift * ux + 0.02 * uy, Y0 - shift * uy - 0.02 * ux, 0.0)
         gaps.append(gap)
     assert np.max(np.abs(np.diff(gaps))) < 1e-3  # no jump where the face ends (at 0.05)
+
+
+def test_no_consistent_state_ends_failed_naming_the_touching_site():
+    """No-slide model with a free-flight pivot: the rolling pivot's normal force vanishes while it needs friction."""
+    res = rs.simulate(rs.preset("nozaki2009", slide=False, pivot="free-flight"), rs.Sine(7.2, 0.3), 10.0, save_dt=-1)
+    assert res.status == "failed"
+    assert "No consistent contact state" in res.message and "(touching: B)" in res.message

@@ -13,7 +13,7 @@ from numba import njit
 
 from ..contact.geometry import n_params
 from .augmented import L_NS, L_S, NMAX, contact_solve, slip_velocity
-from .reduced import new_work, solve_rates
+from .reduced import solve_rates
 from .state import FLIGHT, IDF, IDI, ISLIP, IW, NQ, NSITE, NY, OPEN, P_G, P_M, SEATED, SLIP, mode_of, s_index
 
 
@@ -116,11 +116,3 @@ def accelerations_full(cs, sig, feat, y, aX, aY, P, S, ydot, lam):
     if _start(cs, y, aX, aY, P, ydot, lam):
         _full_solve(cs, sig, feat, y, aX, aY, P, S, ydot, lam)
         _finish(cs, sig, feat, y, S, ydot, lam)
-
-
-def state_rates(cs, sig, feat, y, aX, aY, P, S):
-    """``(ydot, lam)`` of a state (Python convenience, allocates)."""
-    ydot = np.empty(NY)
-    lam = np.empty((NSITE, 2))
-    accelerations(cs, sig, feat, y, aX, aY, P, S, ydot, lam, new_work())
-    return ydot, lam

@@ -55,13 +55,13 @@ from .state import NQ, NSITE, OPEN, P_G, P_I, P_M, P_MU, ROCK_SLIP, SLIP, STICK,
 Work = namedtuple("Work", ["J", "row", "h", "c", "r"])
 # columns of Work.row
 R_A, R_C, R_B, R_R, R_ROLL = 0, 3, 6, 9, 10
-ROW_WIDTH = 11
+R_WIDTH = 11
 
 
 @njit(cache=True)
 def new_work():
     """Work arrays for :func:`solve_rates` (allocate once per loop, not per call)."""
-    return Work(np.empty((NSITE, 3, J_WIDTH)), np.empty((NSITE, ROW_WIDTH)), np.empty((2, 3)), np.empty((3, 2)), np.empty(2))
+    return Work(np.empty((NSITE, 3, J_WIDTH)), np.empty((NSITE, R_WIDTH)), np.empty((2, 3)), np.empty((3, 2)), np.empty(2))
 
 
 @njit(cache=True, inline="always", _nrt=False)

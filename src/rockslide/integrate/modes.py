@@ -203,7 +203,8 @@ def choose_state(y, t, old_cs, old_feat, P, S, kind, par, tab, slide, acc_tol, c
 
     Candidates are tried in the order of the module docstring.  Returns
     ``(outcome, site, gap)``: ``CHOSEN``; ``BELOW_BASE`` with the site and
-    its gap; ``NONE_CONSISTENT``.
+    its gap; ``NONE_CONSISTENT`` with the touching sites as bits
+    (``1 << k``) in place of the site.
     """
     wk = new_work()
     yd = np.empty(NY)
@@ -284,7 +285,7 @@ def choose_state(y, t, old_cs, old_feat, P, S, kind, par, tab, slide, acc_tol, c
     # free flight
     if _try(cs, sig, (OPEN, OPEN), 0.0, 0.0, ctx):
         return CHOSEN, -1, 0.0
-    return NONE_CONSISTENT, -1, 0.0
+    return NONE_CONSISTENT, int(touching[0]) + 2 * int(touching[1]), 0.0
 
 
 @dataclass(frozen=True)
@@ -402,7 +403,6 @@ class ModeChooser:
     def choose(self, y, t, old: ContactState):
         """A consistent contact state for ``(t, y)`` and the state projected onto it."""
         kind, par, tab, _, _ = self.exc_pack
-        y0 = y
         y = np.array(y, dtype=float)
         cs = np.empty(NSITE, dtype=np.int64)
         sig = np.empty(NSITE)
@@ -414,14 +414,10 @@ class ModeChooser:
             return ContactState(cs, sig, feat), y
         if outcome == BELOW_BASE:
             raise Inconsistent(f"Site {self.model.sites[k].name} is {-gap:.3g} m below the base at t = {t:.9g} s.")
-        touching = [self.model.sites[k].name for k in range(NSITE) if self._touching(k, y0, old)]
+        touching = [self.model.sites[i].name for i in range(NSITE) if k & (1 << i)]
         why = (
             "the rolling pivot of the no-slide model needs a tangential force as its normal force vanishes"
             if not self.model.slide
             else "the rigid-body Coulomb problem has no solution here (Painleve)"
         )
         raise Inconsistent(f"No consistent contact state at t = {t:.9g} s (touching: {', '.join(touching)}): {why}.")
-
-    def _touching(self, k, y, old):
-        _, gap, vn, _ = self.site_info(k, y, old.feat[k] if old.cs[k] != OPEN else None)
-        return gap <= GAP_CLOSE and vn <= V_TOL
