@@ -188,20 +188,13 @@ def project(cs, feat, y, P, S, wk):
     mi2 = 1.0 / P[P_I]
     Gm = wk.h
     for _ in range(3):
-        if nc == 1:
-            gap, g0, g1, g2 = _site_params(S[c0, feat[c0]], y, c0)
-            den = mi0 * (g0 * g0 + g1 * g1) + mi2 * g2 * g2
-            if abs(gap) < 1e-16:
-                break
-            y[0] -= gap * mi0 * g0 / den
-            y[1] -= gap * mi0 * g1 / den
-            y[2] -= gap * mi2 * g2 / den
-        else:
-            gap0, Gm[0, 0], Gm[0, 1], Gm[0, 2] = _site_params(S[c0, feat[c0]], y, c0)
+        gap0, Gm[0, 0], Gm[0, 1], Gm[0, 2] = _site_params(S[c0, feat[c0]], y, c0)
+        gap1 = 0.0
+        if nc == 2:
             gap1, Gm[1, 0], Gm[1, 1], Gm[1, 2] = _site_params(S[c1, feat[c1]], y, c1)
-            if abs(gap0) < 1e-16 and abs(gap1) < 1e-16:
-                break
-            _mass_weighted_correction(Gm, mi0, mi2, gap0, gap1, y, 0)
+        if abs(gap0) < 1e-16 and abs(gap1) < 1e-16:
+            break
+        mass_weighted_removal(Gm, nc, gap0, gap1, mi0, mi2, y, 0)
     # velocity rows G q' = 0: normal at each closed site, tangential in stick
     # (with two closed sites: their normal rows only)
     nrow = 0
@@ -217,15 +210,8 @@ def project(cs, feat, y, P, S, wk):
             tangential = True
             nrow += 1
     v0 = Gm[0, 0] * y[NQ] + Gm[0, 1] * y[NQ + 1] + Gm[0, 2] * y[NQ + 2]
-    if nrow == 1:
-        W00 = mi0 * (Gm[0, 0] * Gm[0, 0] + Gm[0, 1] * Gm[0, 1]) + mi2 * Gm[0, 2] * Gm[0, 2]
-        m0 = v0 / W00
-        y[NQ] -= mi0 * Gm[0, 0] * m0
-        y[NQ + 1] -= mi0 * Gm[0, 1] * m0
-        y[NQ + 2] -= mi2 * Gm[0, 2] * m0
-    else:
-        v1 = Gm[1, 0] * y[NQ] + Gm[1, 1] * y[NQ + 1] + Gm[1, 2] * y[NQ + 2]
-        _mass_weighted_correction(Gm, mi0, mi2, v0, v1, y, NQ)
+    v1 = Gm[1, 0] * y[NQ] + Gm[1, 1] * y[NQ + 1] + Gm[1, 2] * y[NQ + 2] if nrow == 2 else 0.0
+    mass_weighted_removal(Gm, nrow, v0, v1, mi0, mi2, y, NQ)
     # s' from the velocity constraints of each closed site; the residual
     worst = 0.0
     J = wk.J
@@ -277,17 +263,31 @@ def project(cs, feat, y, P, S, wk):
 
 
 @njit(cache=True, _nrt=False)
-def _mass_weighted_correction(Gm, mi0, mi2, v0, v1, y, off):
-    """``y[off:off+3] -= Minv G^T (G Minv G^T)^-1 v`` for the two rows of ``G``, ``Minv = diag(mi0, mi0, mi2)``."""
+def mass_weighted_removal(Gm, nrow, v0, v1, mi0, mi2, y, off):
+    """``y[off:off+3] -= Minv G^T (G Minv G^T)^-1 v`` for the first ``nrow`` (1 or 2) rows of ``G``.
+
+    ``Minv = diag(mi0, mi0, mi2)``: the smallest mass-weighted change of
+    ``q`` (``off = 0``) or ``q'`` (``off = NQ``) that takes ``G x`` to
+    ``G x - v``.  With ``v = G q'`` it removes the velocity along the rows
+    (a contact's normal velocity, say), with ``v`` the gaps it closes them.
+    """
     W00 = mi0 * (Gm[0, 0] * Gm[0, 0] + Gm[0, 1] * Gm[0, 1]) + mi2 * Gm[0, 2] * Gm[0, 2]
-    W01 = mi0 * (Gm[0, 0] * Gm[1, 0] + Gm[0, 1] * Gm[1, 1]) + mi2 * Gm[0, 2] * Gm[1, 2]
-    W11 = mi0 * (Gm[1, 0] * Gm[1, 0] + Gm[1, 1] * Gm[1, 1]) + mi2 * Gm[1, 2] * Gm[1, 2]
-    det = W00 * W11 - W01 * W01
-    m0 = (W11 * v0 - W01 * v1) / det
-    m1 = (W00 * v1 - W01 * v0) / det
-    y[off] -= mi0 * (Gm[0, 0] * m0 + Gm[1, 0] * m1)
-    y[off + 1] -= mi0 * (Gm[0, 1] * m0 + Gm[1, 1] * m1)
-    y[off + 2] -= mi2 * (Gm[0, 2] * m0 + Gm[1, 2] * m1)
+    if nrow == 1:
+        m0 = v0 / W00
+        m1 = 0.0
+    else:
+        W01 = mi0 * (Gm[0, 0] * Gm[1, 0] + Gm[0, 1] * Gm[1, 1]) + mi2 * Gm[0, 2] * Gm[1, 2]
+        W11 = mi0 * (Gm[1, 0] * Gm[1, 0] + Gm[1, 1] * Gm[1, 1]) + mi2 * Gm[1, 2] * Gm[1, 2]
+        det = W00 * W11 - W01 * W01
+        m0 = (W11 * v0 - W01 * v1) / det
+        m1 = (W00 * v1 - W01 * v0) / det
+    y[off] -= mi0 * Gm[0, 0] * m0
+    y[off + 1] -= mi0 * Gm[0, 1] * m0
+    y[off + 2] -= mi2 * Gm[0, 2] * m0
+    if nrow == 2:
+        y[off] -= mi0 * Gm[1, 0] * m1
+        y[off + 1] -= mi0 * Gm[1, 1] * m1
+        y[off + 2] -= mi2 * Gm[1, 2] * m1
 
 
 @njit(cache=True, _nrt=False)

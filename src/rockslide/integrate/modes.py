@@ -71,7 +71,7 @@ from ..dynamics.state import (
 )  # fmt: skip
 from ..excitation import exc_eval
 from .events import EV_SEAT_LIFT, EV_SEAT_SLIP, EV_UPLIFT, NEV, event_values
-from .kernel import project
+from .kernel import mass_weighted_removal, project
 
 #: tolerance of the acceleration conditions, as a fraction of g
 ACC_TOL = 1e-9
@@ -367,20 +367,21 @@ class ModeChooser:
         T0 = kinetic(qd, self.Mdiag)
         y[NQ : NQ + NQ] = 0.0
         if keep_slide:
-            frames = self.frames(y)
-            G = np.array([f.N() for f in frames])
-            Minv = 1.0 / self.Mdiag
-            W = G @ (Minv[:, None] * G.T)
-            y[NQ : NQ + 3] = qd - Minv * (G.T @ np.linalg.solve(W, G @ qd))
+            G = np.array([f.N() for f in self.frames(y)])
+            y[NQ : NQ + 3] = qd
+            self._remove(G, y)
         return y, T0 - kinetic(y[NQ : NQ + 3], self.Mdiag)
+
+    def _remove(self, G, y):
+        """Remove the velocity along the rows ``G`` (mass-weighted, in place)."""
+        v = G @ y[NQ : NQ + 3]
+        mass_weighted_removal(G, len(G), v[0], v[1] if len(G) > 1 else 0.0, 1.0 / self.Mdiag[0], 1.0 / self.Mdiag[2], y, NQ)
 
     def stop_normal(self, y, k):
         """Remove the normal velocity of site k (mass-weighted); returns the state and the energy removed."""
         y = y.copy()
         qd = y[NQ : NQ + 3].copy()
-        N = self.frames(y)[k].N()
-        Minv = 1.0 / self.Mdiag
-        y[NQ : NQ + 3] = qd - Minv * N * (N @ qd) / (N @ (Minv * N))
+        self._remove(self.frames(y)[k].N()[None, :], y)
         return y, kinetic(qd, self.Mdiag) - kinetic(y[NQ : NQ + 3], self.Mdiag)
 
     def next_feature(self, k, f, y):
