@@ -28,13 +28,8 @@ from numba import njit
 
 from ..errors import ParameterError, check_range
 from .geometry import body_point, closest_contact, nearest_feature
+from .impact_kernels import GAP_CLOSE, LAW_NEWTON, LAW_RATIO, LAW_STICK, V_TOL, kinetic
 
-#: a normal velocity below -V_TOL (m/s) is an approach
-V_TOL = 1e-9
-#: a site whose gap is below this (m) touches the base
-GAP_CLOSE = 1e-9
-#: an approach slower than this (m/s) is plastic: its bounce would rise less than 1e-13 m
-V_PLASTIC = 1e-6
 
 
 @dataclass(frozen=True)
@@ -75,12 +70,6 @@ class ImpactOutcome:
     regime: str
     impulses: dict = field(default_factory=dict)
     seated: bool = False
-
-
-def kinetic(qd, Mdiag) -> float:
-    """Kinetic energy ``qd^T M qd / 2`` for the diagonal ``M`` (three terms: plain floats are faster than NumPy)."""
-    a, b, c = float(qd[0]), float(qd[1]), float(qd[2])
-    return 0.5 * (float(Mdiag[0]) * a * a + float(Mdiag[1]) * b * b + float(Mdiag[2]) * c * c)
 
 
 def _outcome(qd, v, Mdiag, frames, rows, P, regime, j, seated=False):
@@ -179,6 +168,14 @@ class ImpactLaw:
         """The law without normal restitution (for the end of a bouncing series)."""
         return self
 
+    def kernel(self) -> tuple[int, tuple[float, ...]] | None:
+        """The compiled twin ``(code, params)`` in :mod:`~rockslide.contact.impact_kernels`.
+
+        ``None`` (a law written in Python only, such as a subclass with its
+        own ``apply``): runs use the Python loop.
+        """
+        return None
+
 
 @dataclass(frozen=True)
 class Housner(ImpactLaw):
@@ -189,6 +186,9 @@ class Housner(ImpactLaw):
     """
 
     name = "housner"
+
+    def kernel(self):
+        return (LAW_STICK, ()) if type(self) is Housner else None
 
 
 @dataclass(frozen=True)
@@ -222,6 +222,9 @@ class Ratio(ImpactLaw):
     def spec(self) -> str:
         return f"ratio:{self.eta:g}"
 
+    def kernel(self):
+        return (LAW_RATIO, (float(self.eta),)) if type(self) is Ratio else None
+
 
 @dataclass(frozen=True)
 class Newton(ImpactLaw):
@@ -252,6 +255,9 @@ class Newton(ImpactLaw):
 
     def plastic(self) -> "Newton":
         return Newton(0.0)
+
+    def kernel(self):
+        return (LAW_NEWTON, (float(self.E),)) if type(self) is Newton else None
 
     def _single(self, qd, Mdiag, frames, j, mu, mu0):
         rows = [(j, "n"), (j, "t")]

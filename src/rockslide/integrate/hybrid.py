@@ -15,7 +15,9 @@ import math
 import numpy as np
 
 from ..contact.geometry import body_point, closest_contact
-from ..dynamics.state import FLIGHT, IDI, ISLIP, NQ, NSITE, NY, OPEN, P_SIDE0, SEATED, SLIDING, SLIP, holds_pull, mode_of
+from ..dynamics.state import (
+    FLIGHT, IDI, ISLIP, MODE_NAMES, NQ, NSITE, NY, OPEN, P_SIDE0, SEATED, SLIDING, SLIP, holds_pull, mode_of,
+)  # fmt: skip
 from ..errors import ParameterError, check_finite, check_positive
 from ..excitation import as_excitation
 from . import kernel as kn
@@ -23,27 +25,46 @@ from .events import (
     EV_FACE, EV_FALL, EV_FRIC, EV_GAP, EV_LAMN, EV_OVERTURN, EV_ROCKING, EV_SEAT_LIFT, EV_SEAT_SLIP, EV_UPLIFT,
     NEV,
 )  # fmt: skip
-from ..contact.impact import V_PLASTIC
-from .modes import PEN_TOL, ContactState, Inconsistent, ModeChooser
+from ..contact.impact_kernels import REG_SLIDE, V_PLASTIC
+from . import loop as lp
+from .loop import STALL_COUNT, STALL_DT, ZENO_COUNT, ZENO_WINDOW
+from .modes import BELOW_BASE, NONE_CONSISTENT, PEN_TOL, ContactState, Inconsistent, ModeChooser, failure_message
 from .result import Event, Result, build_series
 from .solvers import RK4, Dopri5, ExplicitRK
 
 BUF_ROWS = 4096
-#: more than STALL_COUNT switches each within STALL_DT seconds of the last: no progress
-STALL_DT = 1e-11
-STALL_COUNT = 200
-#: impacts closer together than this many seconds are a Zeno series
-ZENO_WINDOW = 1e-6
-ZENO_COUNT = 20
+#: rows of the compiled loop's event log
+LOG_ROWS = 512
 #: invariants of a run: a unilateral contact pulling, or friction beyond its
 #: cone, by this fraction of M g (an open site below the base: PEN_TOL)
 FORCE_TOL = 1e-8
 
 
-class _Run:
-    """Mutable state of one run (kept out of the public API)."""
+ENGINES = ("compiled", "python")
 
-    def __init__(self, model, exc, duration, solver, save_dt, rocking_angle, omega_rest, xtol):
+
+def _step_failed(t, state_name):
+    return f"Step size fell below its floor at t = {t:.9g} s in state {state_name}."
+
+
+def _stalled(t):
+    return f"Switches repeat without time advancing at t = {t:.9g} s."
+
+
+def _unresolved(t):
+    return f"Impacts do not resolve at t = {t:.9g} s."
+
+
+class _Run:
+    """Mutable state of one run (kept out of the public API).
+
+    ``engine``: ``"compiled"`` runs the hybrid loop of
+    :mod:`rockslide.integrate.loop`; ``"python"`` the loop here, the
+    reference (and the one for an impact law written in Python).
+    """
+
+    def __init__(self, model, exc, duration, solver, save_dt, rocking_angle, omega_rest, xtol, engine="compiled"):
+        self.engine = engine
         self.model = model
         self.P, self.S = model.pack(rocking_angle)
         self.exc_pack = exc.pack(duration)
@@ -74,7 +95,8 @@ class _Run:
         self.rows: list[np.ndarray] = []
         self.stats = np.zeros(kn.NSTATS)
         # a run that saves no states (a sweep's summary-only run) needs no buffer
-        rows = BUF_ROWS if save_dt >= 0 else 1
+        # (the compiled loop keeps ROWS_RESERVED rows from advance)
+        rows = BUF_ROWS if save_dt >= 0 else 1 + lp.ROWS_RESERVED
         self.rec = kn.Recorder(np.zeros((rows, kn.ROW_WIDTH)), save_dt, self.stats, np.zeros(2))
         self.stats[kn.ST_PEN] = self.stats[kn.ST_PULL] = self.stats[kn.ST_CONE] = -math.inf
         self.t_first_negative_lam_n = None
@@ -172,11 +194,15 @@ class _Run:
 
     # --- main loop -------------------------------------------------------------
     def run(self, theta0, omega0):
+        self.t_now = 0.0
         try:
             return self._run(theta0, omega0)
         except ArithmeticError as exc:
             # a division by zero or an overflow inside a step: the scales are beyond the model's arithmetic
             self.flush()
+            if self.engine == "compiled" and hasattr(self, "lg"):
+                self.t_now = float(self.pr.lp[lp.LP_T])
+                self.flush_log()
             t = self.t_now
             return "failed", (
                 f"Numerical breakdown ({type(exc).__name__}) at t = {t:.9g} s: the masses, lengths or "
@@ -185,22 +211,100 @@ class _Run:
 
     def _run(self, theta0, omega0):
         t = 0.0
-        self.t_now = t
         y, st = self.initial(theta0, omega0)
-        status = "completed"
-        message = "The run reached its end time."
         T0, V0 = kn.energy_terms(y, self.P)
         self.stats[kn.ST_E0], self.stats[kn.ST_V0] = T0 + V0, V0
         self.y_last = y
-        try:
-            st, y = self.settle(ContactState.seated() if st is None else st, y, t)
-        except Inconsistent as exc:
-            return "failed", str(exc), t
-        h = self.solver.first_step()
+        st = ContactState.seated() if st is None else st
         br = kn.Bracket(
             np.empty(NY), np.empty((len(self.tab.b), NY)), self.tab.Pd, np.empty((2, NEV)), np.empty(4),
             np.zeros(NEV, dtype=np.bool_), self.ctl.n_sub,
         )  # fmt: skip
+        if self.engine == "compiled":
+            status, message, t = self._run_compiled(y, st, br)
+        else:
+            status, message, t = self._run_reference(y, st, br)
+        self.flush()
+        if status != "failed":
+            bad = self.broken_invariant()
+            if bad:
+                status, message = "failed", bad
+        return status, message, t
+
+    # --- the compiled loop -------------------------------------------------------
+    def _run_compiled(self, y, st: ContactState, br):
+        model = self.model
+        law, plastic = model.impact.kernel(), model.impact.plastic().kernel()
+        mu, mu0 = (model.mu, model.mu0) if model.slide else (math.inf, math.inf)
+        settings = lp.Settings(
+            float(self.duration), float(self.xtol), float(self.solver.first_step()), float(self.omega_rest),
+            bool(self.fall), bool(model.slide), float(self.chooser.acc_tol), int(law[0]),
+            np.array(law[1] + (0.0,)), int(plastic[0]), np.array(plastic[1] + (0.0,)), float(mu), float(mu0),
+            self.chooser.Mdiag,
+        )  # fmt: skip
+        con = kn.Contact(st.cs.copy(), st.sig.copy(), st.feat.copy(), self.enabled, np.zeros(NEV, dtype=np.bool_), self.touch_arm)
+        rec = self.rec
+        rec_step = kn.Recorder(rec.buf[: rec.buf.shape[0] - lp.ROWS_RESERVED], rec.save_dt, rec.stats, rec.pos)
+        self.lg = lp.Log(np.zeros((LOG_ROWS, lp.LG_WIDTH)), np.zeros(1))
+        lps = np.zeros(lp.N_LP)
+        lps[lp.LP_LAST_SWITCH] = -1.0
+        lps[lp.LP_T_NEG_LAMN] = lps[lp.LP_T_STATIC] = math.nan
+        self.pr = pr = lp.Progress(
+            lps, y.copy(), np.zeros((NSITE + 1, ZENO_COUNT)), np.zeros(NSITE + 1, dtype=np.int64), np.zeros(4)
+        )
+        y = y.copy()
+        while True:
+            code = lp.run_hybrid(y, con, self.P, self.S, self.frc, self.tab, self.ctl, rec, rec_step, br, settings, self.lg, pr)
+            self.t_now = t = float(lps[lp.LP_T])
+            self.flush_log()
+            if code == lp.PAUSE_ROWS:
+                self.flush()
+            elif code != lp.PAUSE_LOG:
+                break
+        self.y_last = pr.y_last
+        tn, ts = lps[lp.LP_T_NEG_LAMN], lps[lp.LP_T_STATIC]
+        self.t_first_negative_lam_n = None if math.isnan(tn) else float(tn)
+        self.t_static_limit = None if math.isnan(ts) else float(ts)
+        if code == lp.END_COMPLETED:
+            return "completed", "The run reached its end time.", t
+        if code == lp.END_OVERTURNED:
+            return "overturned", f"The body overturned at t = {t:.6f} s.", t
+        return "failed", self.compiled_failure(pr.fail), t
+
+    def compiled_failure(self, fail) -> str:
+        kind, t = int(fail[lp.FL_KIND]), float(fail[lp.FL_T])
+        if kind == lp.FAIL_STEP:
+            return _step_failed(t, MODE_NAMES[int(fail[lp.FL_VALUE])])
+        if kind == lp.FAIL_STALL:
+            return _stalled(t)
+        if kind == lp.FAIL_IMPACTS:
+            return _unresolved(t)
+        outcome = BELOW_BASE if kind == lp.FAIL_BELOW_BASE else NONE_CONSISTENT
+        return failure_message(self.model, outcome, int(fail[lp.FL_SITE]), float(fail[lp.FL_VALUE]), t)
+
+    def flush_log(self):
+        """The compiled loop's event rows as :class:`Event` objects."""
+        buf, n = self.lg.buf, int(self.lg.pos[0])
+        for row in buf[:n]:
+            t, kind, k = float(row[lp.LG_T]), lp.KINDS[int(row[lp.LG_KIND])], int(row[lp.LG_SITE])
+            if kind == "impact":
+                self.log(t, kind, k, omega_before=float(row[lp.LG_W_BEFORE]), omega_after=float(row[lp.LG_W_AFTER]),
+                         impulse=(float(row[lp.LG_PN]), float(row[lp.LG_PT])), energy_lost=float(row[lp.LG_LOST]),
+                         regime="slide" if row[lp.LG_REGIME] == REG_SLIDE else "stick")  # fmt: skip
+            else:
+                self.log(t, kind, None if k < 0 else k)
+        self.lg.pos[0] = 0
+
+    # --- the reference loop --------------------------------------------------------
+    def _run_reference(self, y, st: ContactState, br):
+        t = 0.0
+        status = "completed"
+        message = "The run reached its end time."
+        try:
+            st, y = self.settle(st, y, t)
+        except Inconsistent as exc:
+            return "failed", str(exc), t
+        h = self.solver.first_step()
         armed = np.zeros(NEV, dtype=np.bool_)  # set by advance from the start of each state
         same_time = 0
         last_switch = -1.0
@@ -219,7 +323,7 @@ class _Run:
                 continue
             if code == kn.STEP_FAILED:
                 status = "failed"
-                message = f"Step size fell below its floor at t = {t:.9g} s in state {st.name}."
+                message = _step_failed(t, st.name)
                 break
             # EVENT: the first root in the bracket and the state there
             k, t_e, y_e = kn.locate_first(br, con, self.P, self.S, self.frc, self.xtol, self.stats)
@@ -231,7 +335,7 @@ class _Run:
             last_switch = t_e
             if same_time > STALL_COUNT:
                 status = "failed"
-                message = f"Switches repeat without time advancing at t = {t_e:.9g} s."
+                message = _stalled(t_e)
                 break
             try:
                 out = self.switch(k, st, y_e, t_e)
@@ -251,11 +355,6 @@ class _Run:
                 h = -self.solver.first_step()
         if code == kn.REACHED_END or code == kn.STEP_FAILED:
             self.y_last = y
-        self.flush()
-        if status != "failed":
-            bad = self.broken_invariant()
-            if bad:
-                status, message = "failed", bad
         return status, message, t
 
     def broken_invariant(self):
@@ -320,7 +419,7 @@ class _Run:
                 break
             y = self.impact(j, st, y, t)
         else:
-            raise Inconsistent(f"Impacts do not resolve at t = {t:.9g} s.")
+            raise Inconsistent(_unresolved(t))
         new, y = self.chooser.choose(y, t, st)
         self.log_transition(t, st, new)
         return new, y
@@ -406,6 +505,7 @@ def simulate(
     rocking_angle: float = 0.01,
     omega_rest: float = 1e-6,
     xtol: float = 1e-12,
+    engine: str | None = None,
 ) -> Result:
     """Simulate the body on its shaking base for ``duration`` seconds.
 
@@ -417,6 +517,10 @@ def simulate(
     ``rocking_angle``: |theta| that counts as rocking (paper: 0.01 rad);
     ``omega_rest``: impacts leaving less angular velocity seat the body.
     ``xtol``: time tolerance of event location (s).
+    ``engine``: ``"compiled"`` (the default for the shipped impact laws) runs
+    the whole hybrid loop compiled; ``"python"`` runs the switches in
+    Python (the reference, and the only engine for an impact law written in
+    Python, which it selects by default).
     """
     duration = check_positive("duration", duration)
     exc = as_excitation(excitation)
@@ -428,7 +532,14 @@ def simulate(
     if save_dt is None:
         save_dt = 0.0 if solver.adaptive else 1e-4
     save_dt = float(save_dt)
-    run = _Run(model, exc, duration, solver, save_dt, rocking_angle, omega_rest, xtol)
+    compiled = model.impact.kernel() is not None
+    if engine is None:
+        engine = "compiled" if compiled else "python"
+    elif engine not in ENGINES:
+        raise ParameterError("engine", engine, "'compiled' or 'python'")
+    elif engine == "compiled" and not compiled:
+        raise ParameterError("engine", engine, f"'python' for the impact law {model.impact.spec()!r} (it has no compiled twin)")
+    run = _Run(model, exc, duration, solver, save_dt, rocking_angle, omega_rest, xtol, engine)
     status, message, t_end = run.run(theta0, omega0)
     rows = np.vstack(run.rows) if run.rows else np.zeros((0, kn.ROW_WIDTH))
     series = build_series(rows, model, run.P, run.S, run.exc_pack)

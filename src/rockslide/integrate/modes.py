@@ -48,7 +48,8 @@ from ..contact.geometry import (
     n_params,
     nearest_feature,
 )
-from ..contact.impact import GAP_CLOSE, V_TOL, contact_frames, kinetic
+from ..contact.impact import contact_frames
+from ..contact.impact_kernels import GAP_CLOSE, V_TOL, kinetic
 from ..dynamics.rates import accelerations
 from ..dynamics.reduced import new_work
 from ..dynamics.state import (
@@ -413,12 +414,17 @@ class ModeChooser:
         )
         if outcome == CHOSEN:
             return ContactState(cs, sig, feat), y
-        if outcome == BELOW_BASE:
-            raise Inconsistent(f"Site {self.model.sites[k].name} is {-gap:.3g} m below the base at t = {t:.9g} s.")
-        touching = [self.model.sites[i].name for i in range(NSITE) if k & (1 << i)]
-        why = (
-            "the rolling pivot of the no-slide model needs a tangential force as its normal force vanishes"
-            if not self.model.slide
-            else "the rigid-body Coulomb problem has no solution here (Painleve)"
-        )
-        raise Inconsistent(f"No consistent contact state at t = {t:.9g} s (touching: {', '.join(touching)}): {why}.")
+        raise Inconsistent(failure_message(self.model, outcome, k, gap, t))
+
+
+def failure_message(model, outcome, k, gap, t) -> str:
+    """Why :func:`choose_state` found no state: its ``(outcome, site, gap)`` at time ``t``."""
+    if outcome == BELOW_BASE:
+        return f"Site {model.sites[k].name} is {-gap:.3g} m below the base at t = {t:.9g} s."
+    touching = [model.sites[i].name for i in range(NSITE) if k & (1 << i)]
+    why = (
+        "the rolling pivot of the no-slide model needs a tangential force as its normal force vanishes"
+        if not model.slide
+        else "the rigid-body Coulomb problem has no solution here (Painleve)"
+    )
+    return f"No consistent contact state at t = {t:.9g} s (touching: {', '.join(touching)}): {why}."

@@ -1,0 +1,421 @@
+"""The hybrid loop compiled: integrate, locate, switch, without Python between events.
+
+:func:`run_hybrid` is the compiled twin of the Python loop of
+:mod:`rockslide.integrate.hybrid` (``_Run._run_reference``, kept as the
+reference and for impact laws written in Python): it steps a contact
+state with :func:`~rockslide.integrate.kernel.advance`, locates the first
+event with :func:`~rockslide.integrate.kernel.locate_first`, applies it
+(a site opens, a face ends, a site closes with an impact by a compiled
+law of :mod:`rockslide.contact.impact_kernels`) and chooses the next
+consistent state with :func:`~rockslide.integrate.modes.choose_state`.
+The rules and their order are those of the Python loop; the docstrings
+there give the reasons.
+
+It returns to Python only at the end of a run or when a buffer is full:
+the saved rows (:class:`~rockslide.integrate.kernel.Recorder`) or the
+event log (:class:`Log`); the loop's own state lives in
+:class:`Progress`, so a call after a pause goes on where it stopped.
+"""
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from ..contact.geometry import CORNER_HI, CORNER_LO, EXT_HI, EXT_LO, FACE
+from ..contact.impact_kernels import GAP_CLOSE, O_PN, O_PT, O_REGIME, O_SEATED, O_V, REG_SLIDE, V_PLASTIC, apply_law, kinetic
+from ..contact.impact import frame_data
+from ..dynamics.state import FLIGHT, IDI, NQ, NSITE, OPEN, P_I, P_M, SEATED, SLIDING, SLIP, holds_pull, mode_of, s_index
+from . import kernel as kn
+from .events import (
+    EV_FACE, EV_FALL, EV_FRIC, EV_GAP, EV_LAMN, EV_OVERTURN, EV_ROCKING, EV_SEAT_LIFT, EV_SEAT_SLIP, EV_UPLIFT,
+)  # fmt: skip
+from .modes import BELOW_BASE, CHOSEN, approaching_site, choose_state, site_kinematics
+
+#: more than STALL_COUNT switches each within STALL_DT seconds of the last: no progress
+STALL_DT = 1e-11
+STALL_COUNT = 200
+#: impacts closer together than this many seconds are a Zeno series
+ZENO_WINDOW = 1e-6
+ZENO_COUNT = 20
+
+# what run_hybrid returns: the run ended (completed, overturned, failed) or paused on a full buffer
+END_COMPLETED, END_OVERTURNED, END_FAILED, PAUSE_ROWS, PAUSE_LOG = range(5)
+# why a run failed (Progress.fail[FL_KIND]), with the time, a site and a value
+FAIL_STEP, FAIL_STALL, FAIL_BELOW_BASE, FAIL_NONE_CONSISTENT, FAIL_IMPACTS = range(1, 6)
+FL_KIND, FL_T, FL_SITE, FL_VALUE = range(4)
+# Progress.lp slots
+LP_T, LP_H, LP_SAME, LP_LAST_SWITCH, LP_T_NEG_LAMN, LP_T_STATIC, LP_PULLED, LP_STARTED = range(8)
+N_LP = 8
+
+# the event log: kinds, and the columns of a row
+KINDS = (
+    "seated", "uplift", "sliding", "lift-off", "slip-onset", "impact", "overturn", "static-limit", "rocking",
+    "lam_n-negative", "slip-end", "corner", "face",
+)  # fmt: skip
+(K_SEATED, K_UPLIFT, K_SLIDING, K_LIFT_OFF, K_SLIP_ONSET, K_IMPACT, K_OVERTURN, K_STATIC_LIMIT, K_ROCKING,
+ K_LAMN_NEGATIVE, K_SLIP_END, K_CORNER, K_FACE) = range(13)  # fmt: skip
+LG_T, LG_KIND, LG_SITE, LG_W_BEFORE, LG_W_AFTER, LG_PN, LG_PT, LG_LOST, LG_REGIME = range(9)
+LG_WIDTH = 9
+#: a switch logs fewer rows than this (impacts, transitions): the loop pauses with less room left
+LOG_MARGIN = 24
+#: rows of a recorder the loop keeps from advance (the two rows saved at each switch)
+ROWS_RESERVED = 2
+
+# what a switch leaves
+SW_GO, SW_OVERTURNED, SW_FAILED = range(3)
+
+
+class Settings(NamedTuple):
+    """A run's settings: its end, event tolerance, first step and the impact law.
+
+    ``h_first``: the first step of a state (adaptive: an upper bound, see
+    ``advance``); ``law``/``law_par`` and ``plastic``/``plastic_par``: the
+    impact law and its plastic version (codes of
+    :mod:`~rockslide.contact.impact_kernels`); ``mu``, ``mu0``: friction of
+    an impact (infinite in the no-slide model); ``Md``: ``(M, M, I)``.
+    """
+
+    duration: float
+    xtol: float
+    h_first: float
+    omega_rest: float
+    fall: bool
+    slide: bool
+    acc_tol: float
+    law: int
+    law_par: np.ndarray
+    plastic: int
+    plastic_par: np.ndarray
+    mu: float
+    mu0: float
+    Md: np.ndarray
+
+
+class Log(NamedTuple):
+    """Event rows ``buf`` (columns ``LG_*``) and ``pos[0]``, the rows written."""
+
+    buf: np.ndarray
+    pos: np.ndarray
+
+
+class Progress(NamedTuple):
+    """The loop's state between calls: slots ``lp`` (``LP_*``), the state of the
+    last event ``y_last``, the last ``ZENO_COUNT`` impact times per site and in
+    all (``zt``, rows ``0..NSITE``, ring buffers with counts ``zn``) and, for a
+    failed run, ``fail`` (``FL_*``)."""
+
+    lp: np.ndarray
+    y_last: np.ndarray
+    zt: np.ndarray
+    zn: np.ndarray
+    fail: np.ndarray
+
+
+@njit(cache=True)
+def _log(lg, t, kind, site):
+    n = int(lg.pos[0])
+    row = lg.buf[n]
+    row[:] = math.nan
+    row[LG_T] = t
+    row[LG_KIND] = kind
+    row[LG_SITE] = site
+    lg.pos[0] = n + 1
+    return row
+
+
+@njit(cache=True)
+def _save(rec, t, y, con):
+    if rec.save_dt < 0.0:
+        return
+    n = int(rec.pos[kn.REC_N])
+    row = rec.buf[n]
+    row[0] = t
+    for m in range(y.shape[0]):
+        row[1 + m] = y[m]
+    for k in range(NSITE):
+        row[kn.COL_CS + k] = con.cs[k]
+        row[kn.COL_SIG + k] = con.sig[k]
+        row[kn.COL_FEAT + k] = con.feat[k]
+    rec.pos[kn.REC_N] = n + 1
+    rec.pos[kn.REC_LAST] = t
+
+
+@njit(cache=True)
+def _fail(pr, kind, t, site, value):
+    pr.fail[FL_KIND] = kind
+    pr.fail[FL_T] = t
+    pr.fail[FL_SITE] = site
+    pr.fail[FL_VALUE] = value
+
+
+@njit(cache=True)
+def _normal_rows(S, y, sites, n, Gm):
+    """The normal rows ``N_k`` of ``sites[:n]`` at their nearest features into ``Gm``."""
+    fr = np.empty((NSITE, 5))
+    feat = np.full(NSITE, -1, dtype=np.int64)
+    frame_data(S, y[0], y[1], y[2], feat, fr)
+    for i in range(n):
+        k = sites[i]
+        nx, ny = fr[k, 2], fr[k, 3]
+        Gm[i, 0] = nx
+        Gm[i, 1] = ny
+        Gm[i, 2] = fr[k, 0] * ny - fr[k, 1] * nx
+
+
+@njit(cache=True)
+def _remove_normal(S, P, y, sites, n):
+    """Remove the normal velocity of ``sites[:n]`` (mass-weighted, in place)."""
+    Gm = np.empty((2, 3))
+    _normal_rows(S, y, sites, n, Gm)
+    v0 = Gm[0, 0] * y[NQ] + Gm[0, 1] * y[NQ + 1] + Gm[0, 2] * y[NQ + 2]
+    v1 = Gm[1, 0] * y[NQ] + Gm[1, 1] * y[NQ + 1] + Gm[1, 2] * y[NQ + 2] if n > 1 else 0.0
+    kn.mass_weighted_removal(Gm, n, v0, v1, 1.0 / P[P_M], 1.0 / P[P_I], y, NQ)
+
+
+@njit(cache=True)
+def rest_on_both(S, P, Md, y, keep_slide):
+    """Put the body on both sites: velocities to zero, or with ``keep_slide`` to
+    the part that keeps both gaps closed; returns the energy removed."""
+    T0 = kinetic(y[NQ : NQ + 3], Md)
+    if keep_slide:
+        _remove_normal(S, P, y, np.array([0, 1]), 2)
+        for m in range(NQ + 3, 2 * NQ):
+            y[m] = 0.0
+    else:
+        for m in range(NQ, 2 * NQ):
+            y[m] = 0.0
+    return T0 - kinetic(y[NQ : NQ + 3], Md)
+
+
+@njit(cache=True)
+def stop_normal(S, P, Md, y, k):
+    """Remove the normal velocity of site k (mass-weighted); returns the energy removed."""
+    T0 = kinetic(y[NQ : NQ + 3], Md)
+    _remove_normal(S, P, y, np.array([k, -1]), 1)
+    return T0 - kinetic(y[NQ : NQ + 3], Md)
+
+
+@njit(cache=True)
+def _recent(pr, row, t):
+    """Whether the last ``ZENO_COUNT`` impacts of ring ``row`` all lie within ``ZENO_WINDOW`` of ``t``."""
+    c = pr.zn[row]
+    return c >= ZENO_COUNT and t - pr.zt[row, c % ZENO_COUNT] < ZENO_WINDOW
+
+
+@njit(cache=True)
+def _impact(j, cs, y, t, P, S, st, pr, lg):
+    """Site j closes: the impact law's velocities after into ``y`` (see ``_Run.impact``)."""
+    fr = np.empty((NSITE, 5))
+    feat = np.full(NSITE, -1, dtype=np.int64)
+    frame_data(S, y[0], y[1], y[2], feat, fr)
+    _, pivot = mode_of(cs)
+    qd = y[NQ : NQ + 3].copy()
+    nx, ny = fr[j, 2], fr[j, 3]
+    vn = nx * qd[0] + ny * qd[1] + (fr[j, 0] * ny - fr[j, 1] * nx) * qd[2]
+    out = np.empty(7)
+    if _recent(pr, j, t) or -vn < V_PLASTIC:
+        apply_law(st.plastic, st.plastic_par, qd, st.Md, fr, j, pivot, st.mu, st.mu0, out)
+    else:
+        apply_law(st.law, st.law_par, qd, st.Md, fr, j, pivot, st.mu, st.mu0, out)
+    for row in (j, NSITE):
+        pr.zt[row, pr.zn[row] % ZENO_COUNT] = t
+        pr.zn[row] += 1
+    for m in range(3):
+        y[NQ + m] = out[O_V + m]
+    lost = kinetic(qd, st.Md) - kinetic(y[NQ : NQ + 3], st.Md)
+    seated = out[O_SEATED] > 0.5
+    slide = out[O_REGIME] == REG_SLIDE
+    both = fr[0, 4] <= GAP_CLOSE and fr[1, 4] <= GAP_CLOSE
+    if both and (seated or _recent(pr, NSITE, t) or abs(out[O_V + 2]) < st.omega_rest):
+        lost += rest_on_both(S, P, st.Md, y, slide and not seated)
+    y[IDI] += lost
+    row = _log(lg, t, K_IMPACT, j)
+    row[LG_W_BEFORE] = qd[2]
+    row[LG_W_AFTER] = out[O_V + 2]
+    row[LG_PN] = out[O_PN]
+    row[LG_PT] = out[O_PT]
+    row[LG_LOST] = lost
+    row[LG_REGIME] = out[O_REGIME]
+
+
+@njit(cache=True)
+def _log_transition(lg, t, old_cs, old_sig, cs, sig):
+    """Log what changed between two contact states."""
+    m_old, p_old = mode_of(old_cs)
+    m_new, p_new = mode_of(cs)
+    if m_new == SEATED and m_old != SEATED:
+        _log(lg, t, K_SEATED, -1)
+    if p_new >= 0 and (m_old == SEATED or m_old == SLIDING):
+        _log(lg, t, K_UPLIFT, p_new)
+    if m_new == SLIDING and m_old != SLIDING:
+        _log(lg, t, K_SLIDING, -1)
+    if m_new == FLIGHT and m_old != FLIGHT:
+        _log(lg, t, K_LIFT_OFF, p_old)
+    for k in range(NSITE):
+        if cs[k] == SLIP and (old_cs[k] != SLIP or old_sig[k] != sig[k]):
+            _log(lg, t, K_SLIP_ONSET, k)
+
+
+@njit(cache=True)
+def settle(con, y, t, closing, P, S, frc, st, pr, lg):
+    """Apply the impacts that are due, then choose a consistent state (in ``con``).
+
+    ``closing``: the site whose gap event fired (-1: none).  Returns
+    ``False`` (with ``pr.fail`` set) where no state is consistent.
+    """
+    if closing >= 0:
+        vn = site_kinematics(S, closing, y, -1)[2]
+        if 0.0 <= vn < V_PLASTIC:
+            # it touches, leaving too slowly ever to clear the base: it rests on it
+            y[IDI] += stop_normal(S, P, st.Md, y, closing)
+    old_cs = con.cs.copy()
+    old_sig = con.sig.copy()
+    old_feat = con.feat.copy()
+    resolved = False
+    for i in range(2 * NSITE + 2):
+        j = approaching_site(S, y, closing if i == 0 else -1)
+        if j < 0:
+            resolved = True
+            break
+        _impact(j, old_cs, y, t, P, S, st, pr, lg)
+    if not resolved:
+        _fail(pr, FAIL_IMPACTS, t, -1, 0.0)
+        return False
+    outcome, k, gap = choose_state(
+        y, t, old_cs, old_feat, P, S, frc.kind, frc.par, frc.tab, st.slide, st.acc_tol, con.cs, con.sig, con.feat
+    )
+    if outcome != CHOSEN:
+        _fail(pr, FAIL_BELOW_BASE if outcome == BELOW_BASE else FAIL_NONE_CONSISTENT, t, k, gap)
+        return False
+    _log_transition(lg, t, old_cs, old_sig, con.cs, con.sig)
+    return True
+
+
+@njit(cache=True)
+def _next_feature(S, k, f, y):
+    """Feature after a face event: from the face to the end corner reached, or back."""
+    if f != FACE:
+        return FACE
+    row = S[k, FACE]
+    return CORNER_HI if y[s_index(k)] > 0.5 * (row[EXT_LO] + row[EXT_HI]) else CORNER_LO
+
+
+@njit(cache=True)
+def switch(k, con, y, t, P, S, frc, st, pr, lg):
+    """Apply event k at ``(t, y)``: the next state in ``con`` and ``y``; ``SW_*``."""
+    ok = True
+    _, pivot = mode_of(con.cs)
+    if k == EV_FALL or (k == EV_OVERTURN and not st.fall):
+        _log(lg, t, K_OVERTURN, pivot)
+        return SW_OVERTURNED
+    if k == EV_OVERTURN:
+        _log(lg, t, K_STATIC_LIMIT, pivot)
+        pr.lp[LP_T_STATIC] = t
+        con.enabled[EV_OVERTURN] = False
+    elif k == EV_ROCKING:
+        _log(lg, t, K_ROCKING, pivot)
+        con.enabled[EV_ROCKING] = False
+    elif EV_LAMN <= k < EV_LAMN + NSITE:
+        j = k - EV_LAMN
+        pulled = holds_pull(P, con.cs, con.feat, j)
+        if not pulled:
+            ok = settle(con, y, t, -1, P, S, frc, st, pr, lg)
+        if ok and (pulled or con.cs[j] == OPEN):
+            # lam_n went negative (not merely to zero where a sliding state takes over)
+            if math.isnan(pr.lp[LP_T_NEG_LAMN]):
+                pr.lp[LP_T_NEG_LAMN] = t
+        if pulled:
+            _log(lg, t, K_LAMN_NEGATIVE, j)
+            pr.lp[LP_PULLED] = 1.0
+    elif EV_FRIC <= k < EV_FRIC + NSITE:
+        j = k - EV_FRIC
+        if con.cs[j] == SLIP:
+            _log(lg, t, K_SLIP_END, j)
+        ok = settle(con, y, t, -1, P, S, frc, st, pr, lg)
+    elif EV_FACE <= k < EV_FACE + NSITE:
+        j = k - EV_FACE
+        con.feat[j] = _next_feature(S, j, con.feat[j], y)
+        _log(lg, t, K_CORNER if con.feat[j] != FACE else K_FACE, j)
+        ok = settle(con, y, t, -1, P, S, frc, st, pr, lg)
+    elif EV_UPLIFT <= k < EV_UPLIFT + NSITE or k == EV_SEAT_LIFT or k == EV_SEAT_SLIP:
+        ok = settle(con, y, t, -1, P, S, frc, st, pr, lg)
+    elif EV_GAP <= k < EV_GAP + NSITE:
+        j = k - EV_GAP
+        n_impacts = pr.zn[NSITE]
+        ok = settle(con, y, t, j, P, S, frc, st, pr, lg)
+        # touched without approaching (a grazing contact left open): its
+        # gap event waits until the gap is seen open again
+        con.touch_arm[j] = pr.zn[NSITE] > n_impacts or con.cs[j] != OPEN
+    return SW_GO if ok else SW_FAILED
+
+
+@njit(cache=True)
+def _set_enabled(con, P, pulled):
+    """A pulled bilateral pivot is logged once: its lam_n events are then off."""
+    _, pivot = mode_of(con.cs)
+    off = pivot >= 0 and holds_pull(P, con.cs, con.feat, pivot) and pulled
+    for k in range(NSITE):
+        con.enabled[EV_LAMN + k] = not off
+
+
+@njit(cache=True)
+def run_hybrid(y, con, P, S, frc, tab, ctl, rec, rec_step, br, st, lg, pr):
+    """Run (or go on with) the hybrid motion from ``(lp[LP_T], y)`` in state ``con``.
+
+    ``rec_step``: the recorder ``advance`` writes to, the same rows as
+    ``rec`` less ``ROWS_RESERVED``.  Returns ``END_*`` or ``PAUSE_*``;
+    after a pause, empty the buffer and call again with the same arguments.
+    """
+    lp = pr.lp
+    t = lp[LP_T]
+    h = lp[LP_H]
+    if lp[LP_STARTED] == 0.0:
+        if not settle(con, y, t, -1, P, S, frc, st, pr, lg):
+            return END_FAILED
+        h = -st.h_first if ctl.adaptive else st.h_first
+        _save(rec, t, y, con)
+        lp[LP_STARTED] = 1.0
+    while True:
+        if lg.pos[0] + LOG_MARGIN > lg.buf.shape[0]:
+            lp[LP_T] = t
+            lp[LP_H] = h
+            return PAUSE_LOG
+        _set_enabled(con, P, lp[LP_PULLED] > 0.5)
+        code, t, h = kn.advance(y, t, st.duration, h, con, P, S, frc, tab, ctl, rec_step, br)
+        lp[LP_T] = t
+        lp[LP_H] = h
+        if code == kn.REACHED_END:
+            pr.y_last[:] = y
+            return END_COMPLETED
+        if code == kn.BUFFER_FULL:
+            return PAUSE_ROWS
+        if code == kn.STEP_FAILED:
+            pr.y_last[:] = y
+            mode, _ = mode_of(con.cs)
+            _fail(pr, FAIL_STEP, t, -1, mode)
+            return END_FAILED
+        k, t_e, y_e = kn.locate_first(br, con, P, S, frc, st.xtol, rec.stats)
+        pr.y_last[:] = y_e
+        t = t_e
+        lp[LP_T] = t
+        _save(rec, t_e, y_e, con)
+        # guard against switches that never let time advance
+        lp[LP_SAME] = lp[LP_SAME] + 1.0 if t_e - lp[LP_LAST_SWITCH] <= STALL_DT else 0.0
+        lp[LP_LAST_SWITCH] = t_e
+        if lp[LP_SAME] > STALL_COUNT:
+            _fail(pr, FAIL_STALL, t_e, -1, 0.0)
+            return END_FAILED
+        y[:] = y_e
+        sw = switch(k, con, y, t_e, P, S, frc, st, pr, lg)
+        if sw == SW_OVERTURNED:
+            return END_OVERTURNED
+        if sw == SW_FAILED:
+            return END_FAILED
+        if not (EV_GAP <= k < EV_GAP + NSITE):
+            con.touch_arm[:] = True
+        _save(rec, t_e, y, con)
+        if ctl.adaptive:
+            h = -st.h_first
+        lp[LP_H] = h
