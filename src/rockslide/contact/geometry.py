@@ -51,7 +51,8 @@ def rotate(theta, x, y):
     return c * x - s * y, s * x + c * y
 
 
-@njit(cache=True, _nrt=False)
+# explicit types: a constant argument would compile it once per value
+@njit("UniTuple(f8, 6)(f8[::1], i8, f8)", cache=True, _nrt=False)
 def profile_eval(site, off, s):
     """Point, first and second derivative of a profile at parameter ``s``.
 

@@ -40,7 +40,7 @@ N_OUT = 7
 REG_STICK, REG_SLIDE = 0.0, 1.0
 
 
-@njit(cache=True)
+@njit("void(f8[:, ::1], i8, b1, f8[::1])", cache=True)
 def contact_row(fr, k, tangential, d):
     """``N_k = (n, r x n)`` (or ``T_k`` with ``t`` = ``n`` turned by -90 degrees) into ``d``."""
     nx, ny = fr[k, 2], fr[k, 3]
@@ -61,7 +61,9 @@ def kinetic(v, Md):
     return 0.5 * (Md[0] * v[0] * v[0] + Md[1] * v[1] * v[1] + Md[2] * v[2] * v[2])
 
 
-@njit(cache=True)
+# explicit types here and below: the sizes are constants at the call sites, and
+# Numba would otherwise compile these once per constant
+@njit("b1(f8[:, ::1], f8[::1], i8, f8[::1])", cache=True)
 def solve_small(W, rhs, n, x):
     """``W[:n, :n] x = rhs[:n]`` by Gaussian elimination with partial pivoting.
 
@@ -96,7 +98,7 @@ def solve_small(W, rhs, n, x):
     return True
 
 
-@njit(cache=True)
+@njit("b1(f8[::1], f8[::1], f8[:, ::1], i8[::1], i8[::1], i8, f8[::1], i8[::1], f8[::1], f8, f8[::1], f8[::1])", cache=True)
 def solve_rows(qd, Md, fr, sites, kinds, n, target, fsite, fs, mu, v, P):
     """Impulses on ``n`` rows that give the ``target`` row velocities after.
 

@@ -44,7 +44,8 @@ J_Q, J_S, J_G, J_C = 0, 3, 5, 6
 J_WIDTH = 7
 
 
-@njit(cache=True, _nrt=False)
+# explicit types: a constant argument would compile it once per value
+@njit("void(f8[::1], f8[::1], i8, f8[:, :, ::1], i8)", cache=True, _nrt=False)
 def constraint_rows(site, y, i0, J, k):
     """Fill ``J[k]`` with ``Cq`` (nr x 3), ``Cs`` (nr x np), ``gamma`` and ``C`` of a closed site.
 

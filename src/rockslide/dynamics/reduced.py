@@ -143,7 +143,7 @@ def _sdd(site, k, qdd0, qdd1, qdd2, J, ydot):
     ydot[NQ + i0 + 1] = (a00 * b1 - a01 * b0) / det
 
 
-@njit(cache=True, inline="always", _nrt=False)
+@njit(cache=True, _nrt=False)
 def _reduced_solve(cs, sig, sn, feat, y, aX, aY, P, S, lam, wk, ydot):
     """Steps 1-3 of the module docstring for the closed sites; fills ``q''`` in ``ydot`` and ``lam``."""
     M = P[P_M]

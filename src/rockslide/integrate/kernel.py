@@ -132,7 +132,8 @@ COL_FEAT = COL_SIG + NSITE
 ROW_WIDTH = COL_FEAT + NSITE
 
 
-@njit(cache=True, _nrt=False)
+# explicit types: a constant argument would compile it once per value
+@njit("UniTuple(f8, 5)(f8[::1], f8[::1], i8)", cache=True, _nrt=False)
 def _normal_row(site, y, k):
     """Gradient of the gap of closed site k in q: ``(n, r x n)``, and ``r`` (from G)."""
     i0 = s_index(k)
@@ -142,7 +143,8 @@ def _normal_row(site, y, k):
     return nx, ny, -nx * ay + ny * ax, ax, ay
 
 
-@njit(cache=True, _nrt=False)
+# explicit types: a constant argument would compile it once per value
+@njit("UniTuple(f8, 4)(f8[::1], f8[::1], i8)", cache=True, _nrt=False)
 def _site_params(site, y, k):
     """Contact parameters of closed site k from the closed-form nearest points.
 
@@ -262,7 +264,9 @@ def project(cs, feat, y, P, S, wk):
     return worst
 
 
-@njit(cache=True, _nrt=False)
+# explicit types: the row count and offset are constants at most call sites,
+# and Numba would otherwise compile this once per constant
+@njit("void(f8[:, ::1], i8, f8, f8, f8, f8, f8[::1], i8)", cache=True, _nrt=False)
 def mass_weighted_removal(Gm, nrow, v0, v1, mi0, mi2, y, off):
     """``y[off:off+3] -= Minv G^T (G Minv G^T)^-1 v`` for the first ``nrow`` (1 or 2) rows of ``G``.
 
@@ -420,7 +424,8 @@ def energy_check(y, P, stats):
     stats[ST_ESCALE] = max(stats[ST_ESCALE], T, abs(V - stats[ST_V0]), abs(y[IW]))
 
 
-@njit(cache=True, _nrt=False)
+# explicit types: a constant argument would compile it once per value
+@njit("void(f8[::1], i8, f8, f8)", cache=True, _nrt=False)
 def _track(stats, slot, value, t):
     if value > stats[slot]:
         stats[slot] = value

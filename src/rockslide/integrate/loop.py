@@ -29,7 +29,7 @@ from ..contact.impact import frame_data
 from ..dynamics.state import FLIGHT, IDI, NQ, NSITE, OPEN, P_I, P_M, SEATED, SLIDING, SLIP, holds_pull, mode_of, s_index
 from . import kernel as kn
 from .events import (
-    EV_FACE, EV_FALL, EV_FRIC, EV_GAP, EV_LAMN, EV_OVERTURN, EV_ROCKING, EV_SEAT_LIFT, EV_SEAT_SLIP, EV_UPLIFT,
+    EV_FACE, EV_FALL, EV_FRIC, EV_GAP, EV_LAMN, EV_OVERTURN, EV_ROCKING,
 )  # fmt: skip
 from .modes import BELOW_BASE, CHOSEN, approaching_site, choose_state, site_kinematics
 
@@ -113,16 +113,17 @@ class Progress(NamedTuple):
     fail: np.ndarray
 
 
-@njit(cache=True)
-def _log(lg, t, kind, site):
-    n = int(lg.pos[0])
-    row = lg.buf[n]
-    row[:] = math.nan
-    row[LG_T] = t
-    row[LG_KIND] = kind
-    row[LG_SITE] = site
-    lg.pos[0] = n + 1
-    return row
+# explicit types: the kind is a constant at every call site (see kernel.mass_weighted_removal)
+@njit("i8(f8[:, ::1], f8[::1], f8, i8, i8)", cache=True)
+def _log(buf, pos, t, kind, site):
+    """Append an event row ``(t, kind, site)`` to the log; returns its index."""
+    n = int(pos[0])
+    buf[n, :] = math.nan
+    buf[n, LG_T] = t
+    buf[n, LG_KIND] = kind
+    buf[n, LG_SITE] = site
+    pos[0] = n + 1
+    return n
 
 
 @njit(cache=True)
@@ -142,7 +143,14 @@ def _save(rec, t, y, con):
     rec.pos[kn.REC_LAST] = t
 
 
-@njit(cache=True)
+@njit("void(f8[::1], f8[::1])", cache=True, _nrt=False)
+def _copy(a, b):
+    """``b[:] = a`` (an element loop: the slice assignment's shape check compiles its error messages, slowly)."""
+    for m in range(a.shape[0]):
+        b[m] = a[m]
+
+
+@njit(cache=True, inline="always")
 def _fail(pr, kind, t, site, value):
     pr.fail[FL_KIND] = kind
     pr.fail[FL_T] = t
@@ -150,25 +158,19 @@ def _fail(pr, kind, t, site, value):
     pr.fail[FL_VALUE] = value
 
 
-@njit(cache=True)
-def _normal_rows(S, y, sites, n, Gm):
-    """The normal rows ``N_k`` of ``sites[:n]`` at their nearest features into ``Gm``."""
+@njit("void(f8[:, :, ::1], f8[::1], f8[::1], i8[::1], i8)", cache=True)
+def _remove_normal(S, P, y, sites, n):
+    """Remove the normal velocity of ``sites[:n]`` (mass-weighted, in place)."""
     fr = np.empty((NSITE, 5))
     feat = np.full(NSITE, -1, dtype=np.int64)
     frame_data(S, y[0], y[1], y[2], feat, fr)
+    Gm = np.empty((2, 3))
     for i in range(n):
         k = sites[i]
         nx, ny = fr[k, 2], fr[k, 3]
         Gm[i, 0] = nx
         Gm[i, 1] = ny
         Gm[i, 2] = fr[k, 0] * ny - fr[k, 1] * nx
-
-
-@njit(cache=True)
-def _remove_normal(S, P, y, sites, n):
-    """Remove the normal velocity of ``sites[:n]`` (mass-weighted, in place)."""
-    Gm = np.empty((2, 3))
-    _normal_rows(S, y, sites, n, Gm)
     v0 = Gm[0, 0] * y[NQ] + Gm[0, 1] * y[NQ + 1] + Gm[0, 2] * y[NQ + 2]
     v1 = Gm[1, 0] * y[NQ] + Gm[1, 1] * y[NQ + 1] + Gm[1, 2] * y[NQ + 2] if n > 1 else 0.0
     kn.mass_weighted_removal(Gm, n, v0, v1, 1.0 / P[P_M], 1.0 / P[P_I], y, NQ)
@@ -197,7 +199,7 @@ def stop_normal(S, P, Md, y, k):
     return T0 - kinetic(y[NQ : NQ + 3], Md)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _recent(pr, row, t):
     """Whether the last ``ZENO_COUNT`` impacts of ring ``row`` all lie within ``ZENO_WINDOW`` of ``t``."""
     c = pr.zn[row]
@@ -231,7 +233,7 @@ def _impact(j, cs, y, t, P, S, st, pr, lg):
     if both and (seated or _recent(pr, NSITE, t) or abs(out[O_V + 2]) < st.omega_rest):
         lost += rest_on_both(S, P, st.Md, y, slide and not seated)
     y[IDI] += lost
-    row = _log(lg, t, K_IMPACT, j)
+    row = lg.buf[_log(lg.buf, lg.pos, t, K_IMPACT, j)]
     row[LG_W_BEFORE] = qd[2]
     row[LG_W_AFTER] = out[O_V + 2]
     row[LG_PN] = out[O_PN]
@@ -246,19 +248,19 @@ def _log_transition(lg, t, old_cs, old_sig, cs, sig):
     m_old, p_old = mode_of(old_cs)
     m_new, p_new = mode_of(cs)
     if m_new == SEATED and m_old != SEATED:
-        _log(lg, t, K_SEATED, -1)
+        _log(lg.buf, lg.pos, t, K_SEATED, -1)
     if p_new >= 0 and (m_old == SEATED or m_old == SLIDING):
-        _log(lg, t, K_UPLIFT, p_new)
+        _log(lg.buf, lg.pos, t, K_UPLIFT, p_new)
     if m_new == SLIDING and m_old != SLIDING:
-        _log(lg, t, K_SLIDING, -1)
+        _log(lg.buf, lg.pos, t, K_SLIDING, -1)
     if m_new == FLIGHT and m_old != FLIGHT:
-        _log(lg, t, K_LIFT_OFF, p_old)
+        _log(lg.buf, lg.pos, t, K_LIFT_OFF, p_old)
     for k in range(NSITE):
         if cs[k] == SLIP and (old_cs[k] != SLIP or old_sig[k] != sig[k]):
-            _log(lg, t, K_SLIP_ONSET, k)
+            _log(lg.buf, lg.pos, t, K_SLIP_ONSET, k)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def settle(con, y, t, closing, P, S, frc, st, pr, lg):
     """Apply the impacts that are due, then choose a consistent state (in ``con``).
 
@@ -302,53 +304,53 @@ def _next_feature(S, k, f, y):
     return CORNER_HI if y[s_index(k)] > 0.5 * (row[EXT_LO] + row[EXT_HI]) else CORNER_LO
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def switch(k, con, y, t, P, S, frc, st, pr, lg):
     """Apply event k at ``(t, y)``: the next state in ``con`` and ``y``; ``SW_*``."""
-    ok = True
     _, pivot = mode_of(con.cs)
     if k == EV_FALL or (k == EV_OVERTURN and not st.fall):
-        _log(lg, t, K_OVERTURN, pivot)
+        _log(lg.buf, lg.pos, t, K_OVERTURN, pivot)
         return SW_OVERTURNED
     if k == EV_OVERTURN:
-        _log(lg, t, K_STATIC_LIMIT, pivot)
+        _log(lg.buf, lg.pos, t, K_STATIC_LIMIT, pivot)
         pr.lp[LP_T_STATIC] = t
         con.enabled[EV_OVERTURN] = False
-    elif k == EV_ROCKING:
-        _log(lg, t, K_ROCKING, pivot)
+        return SW_GO
+    if k == EV_ROCKING:
+        _log(lg.buf, lg.pos, t, K_ROCKING, pivot)
         con.enabled[EV_ROCKING] = False
-    elif EV_LAMN <= k < EV_LAMN + NSITE:
-        j = k - EV_LAMN
-        pulled = holds_pull(P, con.cs, con.feat, j)
-        if not pulled:
-            ok = settle(con, y, t, -1, P, S, frc, st, pr, lg)
-        if ok and (pulled or con.cs[j] == OPEN):
-            # lam_n went negative (not merely to zero where a sliding state takes over)
+        return SW_GO
+    # every other event settles the state, at one call site (one compilation of settle)
+    closing = -1
+    j = k % NSITE
+    if EV_LAMN <= k < EV_LAMN + NSITE:
+        if holds_pull(P, con.cs, con.feat, j):
+            # the bilateral pivot pulls: logged once, the state goes on
+            pr.lp[LP_PULLED] = 1.0
+            _log(lg.buf, lg.pos, t, K_LAMN_NEGATIVE, j)
             if math.isnan(pr.lp[LP_T_NEG_LAMN]):
                 pr.lp[LP_T_NEG_LAMN] = t
-        if pulled:
-            _log(lg, t, K_LAMN_NEGATIVE, j)
-            pr.lp[LP_PULLED] = 1.0
+            return SW_GO
     elif EV_FRIC <= k < EV_FRIC + NSITE:
-        j = k - EV_FRIC
         if con.cs[j] == SLIP:
-            _log(lg, t, K_SLIP_END, j)
-        ok = settle(con, y, t, -1, P, S, frc, st, pr, lg)
+            _log(lg.buf, lg.pos, t, K_SLIP_END, j)
     elif EV_FACE <= k < EV_FACE + NSITE:
-        j = k - EV_FACE
         con.feat[j] = _next_feature(S, j, con.feat[j], y)
-        _log(lg, t, K_CORNER if con.feat[j] != FACE else K_FACE, j)
-        ok = settle(con, y, t, -1, P, S, frc, st, pr, lg)
-    elif EV_UPLIFT <= k < EV_UPLIFT + NSITE or k == EV_SEAT_LIFT or k == EV_SEAT_SLIP:
-        ok = settle(con, y, t, -1, P, S, frc, st, pr, lg)
+        _log(lg.buf, lg.pos, t, K_CORNER if con.feat[j] != FACE else K_FACE, j)
     elif EV_GAP <= k < EV_GAP + NSITE:
-        j = k - EV_GAP
-        n_impacts = pr.zn[NSITE]
-        ok = settle(con, y, t, j, P, S, frc, st, pr, lg)
+        closing = j
+    n_impacts = pr.zn[NSITE]
+    if not settle(con, y, t, closing, P, S, frc, st, pr, lg):
+        return SW_FAILED
+    if EV_LAMN <= k < EV_LAMN + NSITE and con.cs[j] == OPEN:
+        # lam_n went negative (not merely to zero where a sliding state takes over)
+        if math.isnan(pr.lp[LP_T_NEG_LAMN]):
+            pr.lp[LP_T_NEG_LAMN] = t
+    if closing >= 0:
         # touched without approaching (a grazing contact left open): its
         # gap event waits until the gap is seen open again
         con.touch_arm[j] = pr.zn[NSITE] > n_impacts or con.cs[j] != OPEN
-    return SW_GO if ok else SW_FAILED
+    return SW_GO
 
 
 @njit(cache=True)
@@ -372,7 +374,8 @@ def run_hybrid(y, con, P, S, frc, tab, ctl, rec, rec_step, br, st, lg, pr):
     t = lp[LP_T]
     h = lp[LP_H]
     if lp[LP_STARTED] == 0.0:
-        if not settle(con, y, t, -1, P, S, frc, st, pr, lg):
+        # (np.int64: a literal -1 would compile settle a second time)
+        if not settle(con, y, t, np.int64(-1), P, S, frc, st, pr, lg):
             return END_FAILED
         h = -st.h_first if ctl.adaptive else st.h_first
         _save(rec, t, y, con)
@@ -387,17 +390,17 @@ def run_hybrid(y, con, P, S, frc, tab, ctl, rec, rec_step, br, st, lg, pr):
         lp[LP_T] = t
         lp[LP_H] = h
         if code == kn.REACHED_END:
-            pr.y_last[:] = y
+            _copy(y, pr.y_last)
             return END_COMPLETED
         if code == kn.BUFFER_FULL:
             return PAUSE_ROWS
         if code == kn.STEP_FAILED:
-            pr.y_last[:] = y
+            _copy(y, pr.y_last)
             mode, _ = mode_of(con.cs)
             _fail(pr, FAIL_STEP, t, -1, mode)
             return END_FAILED
         k, t_e, y_e = kn.locate_first(br, con, P, S, frc, st.xtol, rec.stats)
-        pr.y_last[:] = y_e
+        _copy(y_e, pr.y_last)
         t = t_e
         lp[LP_T] = t
         _save(rec, t_e, y_e, con)
@@ -407,7 +410,7 @@ def run_hybrid(y, con, P, S, frc, tab, ctl, rec, rec_step, br, st, lg, pr):
         if lp[LP_SAME] > STALL_COUNT:
             _fail(pr, FAIL_STALL, t_e, -1, 0.0)
             return END_FAILED
-        y[:] = y_e
+        _copy(y_e, y)
         sw = switch(k, con, y, t_e, P, S, frc, st, pr, lg)
         if sw == SW_OVERTURNED:
             return END_OVERTURNED

@@ -90,7 +90,7 @@ CHOSEN, BELOW_BASE, NONE_CONSISTENT = 0, 1, 2
 FD_TAU = 1e-6
 
 
-@njit(cache=True)
+@njit("Tuple((i8, f8, f8, f8))(f8[:, :, ::1], i8, f8[::1], i8)", cache=True)
 def site_kinematics(S, k, y, f):
     """``(feature, gap, v_n, v_t)`` of site k at its nearest feature (``f < 0``) or at feature ``f``."""
     if f < 0:
@@ -182,7 +182,7 @@ def _consistent(cs, sig, feat, y, aX, aY, P, S, touching, rest, slide, acc_tol, 
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _try(cs, sig, k_cs, s0, s1, ctx):
     """Set the candidate ``k_cs = (cs_A, cs_B)``, ``(s0, s1)`` in ``cs, sig``; whether it is consistent."""
     feat, y, aX, aY, P, S, touching, rest, slide, acc_tol, wk, yd, lam, g, z = ctx
