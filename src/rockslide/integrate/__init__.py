@@ -2,6 +2,6 @@
 
 from .hybrid import simulate
 from .result import Event, Result
-from .solvers import RK4, Dopri5, ExplicitRK
+from .solvers import RK4, Dop853, Dopri5, ExplicitRK
 
-__all__ = ["Dopri5", "Event", "ExplicitRK", "RK4", "Result", "simulate"]
+__all__ = ["Dop853", "Dopri5", "Event", "ExplicitRK", "RK4", "Result", "simulate"]

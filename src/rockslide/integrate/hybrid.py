@@ -30,7 +30,7 @@ from . import loop as lp
 from .loop import STALL_COUNT, STALL_DT, ZENO_COUNT, ZENO_WINDOW
 from .modes import BELOW_BASE, NONE_CONSISTENT, PEN_TOL, ContactState, Inconsistent, ModeChooser, failure_message
 from .result import Event, Result, build_series
-from .solvers import RK4, Dopri5, ExplicitRK
+from .solvers import RK4, Dop853, ExplicitRK
 
 BUF_ROWS = 4096
 #: rows of the compiled loop's event log
@@ -479,12 +479,12 @@ class _Run:
 def _solver_from(method, rtol, dt, solver) -> ExplicitRK:
     if solver is not None:
         if not isinstance(solver, ExplicitRK):
-            raise ParameterError("solver", repr(solver), "an ExplicitRK solver such as Dopri5() or RK4()")
+            raise ParameterError("solver", repr(solver), "an ExplicitRK solver such as Dop853(), Dopri5() or RK4()")
         return solver
     if method == "adaptive":
         if dt is not None:
             raise ParameterError("dt", dt, "no fixed step with method='adaptive' (use rtol)")
-        return Dopri5() if rtol is None else Dopri5(rtol=check_positive("rtol", rtol))
+        return Dop853() if rtol is None else Dop853(rtol=check_positive("rtol", rtol))
     if method == "rk4":
         return RK4() if dt is None else RK4(dt=check_positive("dt", dt))
     raise ParameterError("method", method, "'adaptive' or 'rk4'")
@@ -509,7 +509,7 @@ def simulate(
 ) -> Result:
     """Simulate the body on its shaking base for ``duration`` seconds.
 
-    ``method``: ``"adaptive"`` (Dormand-Prince 5(4), default) or ``"rk4"``
+    ``method``: ``"adaptive"`` (Dormand-Prince 8(5,3), default) or ``"rk4"``
     (fixed step ``dt``, default 1e-6 s), or pass a ``solver`` object.
     ``theta0``/``omega0``: initial tilt (rad) and rate (rad/s) for free
     rocking.  ``save_dt``: spacing of saved states (0: every step, negative:

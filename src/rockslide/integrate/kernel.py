@@ -62,13 +62,16 @@ BR_TA, BR_TB, BR_T0, BR_H = 0, 1, 2, 3
 
 
 class Tableau(NamedTuple):
-    """An explicit Runge-Kutta tableau (see :class:`~rockslide.integrate.solvers.ExplicitRK`)."""
+    """An explicit Runge-Kutta tableau (see :class:`~rockslide.integrate.solvers.ExplicitRK`);
+    ``n_step``: the stages of a step, the others only for the dense output."""
 
     A: np.ndarray
     b: np.ndarray
     c: np.ndarray
     e: np.ndarray
+    e3: np.ndarray
     Pd: np.ndarray
+    n_step: int
 
 
 class Control(NamedTuple):
@@ -432,6 +435,22 @@ def _track(stats, slot, value, t):
         stats[slot + 1] = t
 
 
+@njit(cache=True, inline="always")
+def _stages(i0, i1, t, h, y, K, A, c, cs, sig, feat, P, S, frc, ytmp, yd, lam, wk):
+    """Stages ``i0 .. i1 - 1`` of a step from ``(t, y)`` into ``K``."""
+    for i in range(i0, i1):
+        for m in range(NY):
+            acc = y[m]
+            for j in range(i):
+                if A[i, j] != 0.0:
+                    acc += h * A[i, j] * K[j, m]
+            ytmp[m] = acc
+        aX, aY = exc_eval(t + c[i] * h, frc.kind, frc.par, frc.tab)
+        accelerations(cs, sig, feat, ytmp, aX, aY, P, S, yd, lam, wk)
+        for m in range(NY):
+            K[i, m] = yd[m]
+
+
 @njit(cache=True)
 def advance(y, t, t_end, h, con, P, S, frc, tab, ctl, rec, br):
     """Step the contact state ``con`` from ``(t, y)`` towards ``t_end``.
@@ -455,7 +474,7 @@ def advance(y, t, t_end, h, con, P, S, frc, tab, ctl, rec, br):
     of ``frc.breaks`` (where the excitation is not smooth);
     ``frc.i_break[0]`` is the index of the next one.
     """
-    A, b, c, e, Pd = tab.A, tab.b, tab.c, tab.e, tab.Pd
+    A, b, c, e, e3, Pd, n_step = tab.A, tab.b, tab.c, tab.e, tab.e3, tab.Pd, tab.n_step
     cs, sig, feat, enabled, armed = con.cs, con.sig, con.feat, con.enabled, con.armed
     buf, stats, pos = rec.buf, rec.stats, rec.pos
     breaks, i_break = frc.breaks, frc.i_break
@@ -522,20 +541,10 @@ def advance(y, t, t_end, h, con, P, S, frc, tab, ctl, rec, br):
         # stages
         for m in range(NY):
             K[0, m] = k0[m]
-        for i in range(1, ns):
-            for m in range(NY):
-                acc = y[m]
-                for j in range(i):
-                    if A[i, j] != 0.0:
-                        acc += h * A[i, j] * K[j, m]
-                ytmp[m] = acc
-            aX, aY = exc_eval(t + c[i] * h, ekind, epar, etab)
-            accelerations(cs, sig, feat, ytmp, aX, aY, P, S, yd, lam, wk)
-            for m in range(NY):
-                K[i, m] = yd[m]
+        _stages(1, n_step, t, h, y, K, A, c, cs, sig, feat, P, S, frc, ytmp, yd, lam, wk)
         for m in range(NY):
             acc = y[m]
-            for i in range(ns):
+            for i in range(n_step):
                 acc += h * b[i] * K[i, m]
             ynew[m] = acc
         ok = True
@@ -543,15 +552,25 @@ def advance(y, t, t_end, h, con, P, S, frc, tab, ctl, rec, br):
             if not math.isfinite(ynew[m]):
                 ok = False
         if ctl.adaptive:
-            err = 0.0
+            # RMS of the scaled estimate; with a second estimate e3, DOP853's
+            # combination err5^2 / sqrt(err5^2 + 0.01 err3^2) (equal to err5 without it)
+            err5 = 0.0
+            err3 = 0.0
             for m in range(NERR):
                 em = 0.0
-                for i in range(ns):
+                em3 = 0.0
+                for i in range(n_step):
                     em += e[i] * K[i, m]
+                    em3 += e3[i] * K[i, m]
                 sc = ctl.atol + ctl.rtol * max(abs(y[m]), abs(ynew[m]))
                 r = h * em / sc
-                err += r * r
-            err = math.sqrt(err / ERR_DIM)
+                r3 = h * em3 / sc
+                err5 += r * r
+                err3 += r3 * r3
+            if err3 == 0.0:
+                err = math.sqrt(err5 / ERR_DIM)
+            else:
+                err = err5 / math.sqrt((err5 + 0.01 * err3) * ERR_DIM)
             if not ok or not math.isfinite(err):
                 err = ERR_FAILED
             if err > 1.0:
@@ -566,6 +585,8 @@ def advance(y, t, t_end, h, con, P, S, frc, tab, ctl, rec, br):
                 return STEP_FAILED, t, h
             fac = 1.0
         tn = t + h
+        # the stages of the dense output (from the step's own stages, before ynew is projected)
+        _stages(n_step, ns, t, h, y, K, A, c, cs, sig, feat, P, S, frc, ytmp, yd, lam, wk)
         res = project(cs, feat, ynew, P, S, wk)
         # event samples: start, n_sub interior points on the dense output, end
         for k in range(NEV):

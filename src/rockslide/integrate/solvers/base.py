@@ -23,8 +23,12 @@ class ExplicitRK:
 
     Class attributes: ``A, b, c`` (Butcher tableau, explicit: ``c[0] = 0``
     and ``A`` strictly lower triangular), ``e`` (error weights
-    ``b - b_hat``, zeros for a fixed-step method), ``Pd`` (dense output:
-    ``y(t0 + x h) = y0 + h sum_i K_i sum_j Pd[i, j] x^(j+1)``) and
+    ``b - b_hat``, zeros for a fixed-step method), ``e3`` (the weights of
+    a second, lower-order estimate that DOP853 combines with the first;
+    zeros: none), ``Pd`` (dense output:
+    ``y(t0 + x h) = y0 + h sum_i K_i sum_j Pd[i, j] x^(j+1)``),
+    ``n_step`` (the stages a step needs; the rest serve the dense output
+    and are evaluated once a step is accepted; ``None``: all) and
     ``error_order`` (order of the embedded estimate).
     """
 
@@ -34,6 +38,8 @@ class ExplicitRK:
     c: np.ndarray
     e: np.ndarray
     Pd: np.ndarray
+    e3: np.ndarray | None = None
+    n_step: int | None = None
     error_order = 0
     #: event functions are sampled at this many interior points of a step
     n_sub = 4
@@ -45,7 +51,9 @@ class ExplicitRK:
     max_step = math.inf
 
     def tableau(self) -> Tableau:
-        return Tableau(self.A, self.b, self.c, self.e, self.Pd)
+        ns = len(self.b)
+        e3 = np.zeros(ns) if self.e3 is None else self.e3
+        return Tableau(self.A, self.b, self.c, self.e, e3, self.Pd, ns if self.n_step is None else int(self.n_step))
 
     def control(self, excitation_step: float) -> Control:
         """The kernel's step control for an excitation's step bound."""

@@ -13,7 +13,7 @@ from .base import ExplicitRK
 
 @dataclass(frozen=True)
 class Dopri5(ExplicitRK):
-    """Adaptive embedded RK 5(4) (the library default).
+    """Adaptive embedded RK 5(4): half the stages of the default :class:`~rockslide.integrate.solvers.Dop853`, more steps.
 
     ``rtol``, ``atol``: error tolerances per state component; ``max_step``:
     largest step (s); the excitation bounds it further.
