@@ -47,7 +47,8 @@ def test_pivot_lift_off_free_flight_and_bilateral_pull():
 def test_slip_onset_and_slip_end_while_rocking():
     # mu0 above b/h: the block rocks first and its pivot slips as the excitation grows
     model = rs.preset("housner-block", mu=0.65, mu0=0.65)
-    res = rs.simulate(model, rs.Sine(10.0, 1.5), 3.0)
+    # steps of at most 2 ms, for the finite differences below
+    res = rs.simulate(model, rs.Sine(10.0, 1.5), 3.0, solver=rs.Dop853(max_step=2e-3))
     k = [x for x, _ in kinds(res)]
     assert k[0] == "uplift" and "slip-onset" in k and "slip-end" in k
     s = res.summary()

@@ -76,6 +76,9 @@ def test_compiled_loop_equals_python_loop(name):
         vc = sc[key]
         if isinstance(vp, float) and math.isfinite(vp) and key not in ("energy_residual", "max_constraint_residual", "max_penetration"):
             assert vc == pytest.approx(vp, rel=1e-6, abs=1e-8), key
+        elif key in ("n_steps", "n_rejected"):
+            # round-off may change a step size after a switch
+            assert abs(vc - vp) <= 0.02 * vp + 2, key
         elif key not in ("events", "energy_residual", "max_constraint_residual", "max_penetration"):
             assert vc == vp, key
     # the saved states: round-off may change a step size after a switch, not the motion
