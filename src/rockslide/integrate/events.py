@@ -260,6 +260,13 @@ def face_margin(S, k, feat, y):
 
 
 @njit(cache=True, _nrt=False)
+def gap_value(S, k, y):
+    """The event value of open site k: minus its gap (its nearest feature's)."""
+    _, gap, _, _, _, _ = nearest_feature(S, k, y[0], y[1], y[2])
+    return -gap
+
+
+@njit(cache=True, _nrt=False)
 def event_values(cs, sig, feat, y, aX, aY, P, S, enabled, g, ydot, lam, wk):
     """Fill ``g`` (NEV) for the state ``y``; ``ydot`` and ``lam`` get its rates and forces.
 
@@ -293,9 +300,8 @@ def event_values(cs, sig, feat, y, aX, aY, P, S, enabled, g, ydot, lam, wk):
     else:
         for k in range(NSITE):
             if cs[k] == OPEN:
-                _, gap, _, _, _, _ = nearest_feature(S, k, y[0], y[1], y[2])
-                g[EV_GAP + k] = -gap
-                pen = max(pen, -gap)
+                g[EV_GAP + k] = gap_value(S, k, y)
+                pen = max(pen, g[EV_GAP + k])
                 continue
             site = S[k, feat[k]]
             lam_n = lam[k, 0]

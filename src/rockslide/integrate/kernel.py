@@ -26,8 +26,8 @@ from ..dynamics.state import (
 )  # fmt: skip
 from ..excitation import exc_eval
 from .events import (
-    BRENT_MAX_ITER, BS_FB, NEV, arm_touching, brent_init, brent_propose, brent_result, brent_start, event_values,
-    first_crossing_into, first_event,
+    BRENT_MAX_ITER, BS_FB, EV_GAP, NEV, arm_touching, brent_init, brent_propose, brent_result, brent_start,
+    event_values, first_crossing_into, first_event, gap_value,
 )  # fmt: skip
 
 # codes returned by advance
@@ -319,6 +319,9 @@ def _event_value(k, t, br, con, P, S, frc, wk, y, g, yd, lam):
     """Event ``k`` at time ``t`` of the bracketed step, on its dense output."""
     h = br.tsub[BR_H]
     dense_eval(br.y0, br.K, br.Pd, h, (t - br.tsub[BR_T0]) / h, y)
+    if EV_GAP <= k < EV_GAP + NSITE and con.cs[k - EV_GAP] == OPEN:
+        # an impact's gap is geometry alone: no contact forces to solve
+        return gap_value(S, k - EV_GAP, y)
     aX, aY = exc_eval(t, frc.kind, frc.par, frc.tab)
     event_values(con.cs, con.sig, con.feat, y, aX, aY, P, S, con.enabled, g, yd, lam, wk)
     return g[k]
