@@ -168,3 +168,14 @@ def test_compiled_impact_laws_equal_python_laws(law, theta, v, mu, extra, both_t
     np.testing.assert_allclose(out[[O_PN, O_PT]], ref.impulse, rtol=0, atol=1e-9 * pscale)
     assert out[O_REGIME] == (1.0 if ref.regime == "slide" else 0.0)
     assert bool(out[O_SEATED]) == ref.seated
+
+
+@pytest.mark.parametrize("engine", ["compiled", "python"])
+def test_a_site_resting_after_its_gap_closes_does_not_impact(engine):
+    # rk4 at the paper's 1e-6 s: one step after the uplift the released site's gap
+    # is ~1e-12 m and closes again; it rests on the base (its normal velocity
+    # removed), and the zero-to-round-off velocity left is no approach
+    model = rs.preset("nozaki2009", slide=False)
+    r = rs.simulate(model, SINE, 0.15, method="rk4", dt=1e-6, save_dt=-1, engine=engine)
+    assert [(e.kind, e.site) for e in r.events] == [("uplift", "B")]
+    assert r.status == "completed"

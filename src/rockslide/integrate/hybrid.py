@@ -407,14 +407,17 @@ class _Run:
         towards the base at all (a grazing approach below the impact
         tolerance would otherwise close again at once).
         """
+        first = closing  # the site that impacts at any approach speed
         if closing is not None:
             vn = self.chooser.site_info(closing, y)[2]
             if 0.0 <= vn < V_PLASTIC:
                 # it touches, leaving too slowly ever to clear the base: it rests on it
+                # (and its normal velocity, now zero to round-off, is no approach)
                 y, lost = self.chooser.stop_normal(y, closing)
                 y[IDI] += lost
+                first = None
         for i in range(2 * NSITE + 2):
-            j = self.chooser.approaching(y, closing if i == 0 else None)
+            j = self.chooser.approaching(y, first if i == 0 else None)
             if j is None:
                 break
             y = self.impact(j, st, y, t)

@@ -267,17 +267,20 @@ def settle(con, y, t, closing, P, S, frc, st, pr, lg):
     ``closing``: the site whose gap event fired (-1: none).  Returns
     ``False`` (with ``pr.fail`` set) where no state is consistent.
     """
+    first = closing  # the site that impacts at any approach speed
     if closing >= 0:
         vn = site_kinematics(S, closing, y, -1)[2]
         if 0.0 <= vn < V_PLASTIC:
             # it touches, leaving too slowly ever to clear the base: it rests on it
+            # (and its normal velocity, now zero to round-off, is no approach)
             y[IDI] += stop_normal(S, P, st.Md, y, closing)
+            first = -1
     old_cs = con.cs.copy()
     old_sig = con.sig.copy()
     old_feat = con.feat.copy()
     resolved = False
     for i in range(2 * NSITE + 2):
-        j = approaching_site(S, y, closing if i == 0 else -1)
+        j = approaching_site(S, y, first if i == 0 else -1)
         if j < 0:
             resolved = True
             break
