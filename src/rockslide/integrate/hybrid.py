@@ -30,7 +30,7 @@ from . import loop as lp
 from .loop import STALL_COUNT, STALL_DT, ZENO_COUNT, ZENO_WINDOW
 from .modes import BELOW_BASE, NONE_CONSISTENT, PEN_TOL, ContactState, Inconsistent, ModeChooser, failure_message
 from .result import Event, Result, build_series
-from .solvers import RK4, Dop853, ExplicitRK
+from .solvers import RK4, Dop853, Dopri5, ExplicitRK
 
 BUF_ROWS = 4096
 #: rows of the compiled loop's event log
@@ -479,7 +479,23 @@ class _Run:
         raise AssertionError(f"unknown event {k}")
 
 
-def _solver_from(method, rtol, dt, solver) -> ExplicitRK:
+#: breakpoints closer than this on average (s) bound the adaptive steps: see _adaptive_for
+SAMPLED_SPACING = 0.05
+
+
+def _adaptive_for(exc, duration) -> type[ExplicitRK]:
+    """The adaptive tableau for an excitation: DOP853 where the excitation is smooth.
+
+    No step spans a breakpoint of the excitation; a record has one per
+    sample, and where they come closer than ``SAMPLED_SPACING`` s the steps
+    end there whatever their order: Dormand-Prince 5(4), with half the
+    stages a step, is then the faster one.
+    """
+    breaks = exc.pack(duration).breaks
+    return Dopri5 if len(breaks) > 1 and duration / len(breaks) < SAMPLED_SPACING else Dop853
+
+
+def _solver_from(method, rtol, dt, solver, exc, duration) -> ExplicitRK:
     if solver is not None:
         if not isinstance(solver, ExplicitRK):
             raise ParameterError("solver", repr(solver), "an ExplicitRK solver such as Dop853(), Dopri5() or RK4()")
@@ -487,7 +503,8 @@ def _solver_from(method, rtol, dt, solver) -> ExplicitRK:
     if method == "adaptive":
         if dt is not None:
             raise ParameterError("dt", dt, "no fixed step with method='adaptive' (use rtol)")
-        return Dop853() if rtol is None else Dop853(rtol=check_positive("rtol", rtol))
+        cls = _adaptive_for(exc, duration)
+        return cls() if rtol is None else cls(rtol=check_positive("rtol", rtol))
     if method == "rk4":
         return RK4() if dt is None else RK4(dt=check_positive("dt", dt))
     raise ParameterError("method", method, "'adaptive' or 'rk4'")
@@ -512,8 +529,9 @@ def simulate(
 ) -> Result:
     """Simulate the body on its shaking base for ``duration`` seconds.
 
-    ``method``: ``"adaptive"`` (Dormand-Prince 8(5,3), default) or ``"rk4"``
-    (fixed step ``dt``, default 1e-6 s), or pass a ``solver`` object.
+    ``method``: ``"adaptive"`` (default: Dormand-Prince 8(5,3), or 5(4) under
+    a sampled record, see ``_adaptive_for``) or ``"rk4"`` (fixed step
+    ``dt``, default 1e-6 s), or pass a ``solver`` object.
     ``theta0``/``omega0``: initial tilt (rad) and rate (rad/s) for free
     rocking.  ``save_dt``: spacing of saved states (0: every step, negative:
     none but events; default 0 for adaptive and 1e-4 s for fixed steps).
@@ -531,7 +549,7 @@ def simulate(
     omega0 = check_finite("omega0", omega0)
     check_positive("rocking_angle", rocking_angle)
     check_positive("xtol", xtol)
-    solver = _solver_from(method, rtol, dt, solver)
+    solver = _solver_from(method, rtol, dt, solver, exc, duration)
     if save_dt is None:
         save_dt = 0.0 if solver.adaptive else 1e-4
     save_dt = float(save_dt)

@@ -438,7 +438,7 @@ def _track(stats, slot, value, t):
         stats[slot + 1] = t
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, _nrt=False)
 def _stages(i0, i1, t, h, y, K, A, c, cs, sig, feat, P, S, frc, ytmp, yd, lam, wk):
     """Stages ``i0 .. i1 - 1`` of a step from ``(t, y)`` into ``K``."""
     for i in range(i0, i1):
@@ -544,7 +544,8 @@ def advance(y, t, t_end, h, con, P, S, frc, tab, ctl, rec, br):
         # stages
         for m in range(NY):
             K[0, m] = k0[m]
-        _stages(1, n_step, t, h, y, K, A, c, cs, sig, feat, P, S, frc, ytmp, yd, lam, wk)
+        # (np.int64: a literal 1 would compile _stages a second time)
+        _stages(np.int64(1), n_step, t, h, y, K, A, c, cs, sig, feat, P, S, frc, ytmp, yd, lam, wk)
         for m in range(NY):
             acc = y[m]
             for i in range(n_step):
