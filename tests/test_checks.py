@@ -16,8 +16,8 @@ alpha = math.atan(b / h)
 
 @pytest.fixture(scope="module")
 def free_rocking():
-    # steps of at most 0.01 s: enough saved states between impacts to see a drift
-    return rs.simulate(rs.preset("housner-block"), rs.Sine(0.0, 1.0), 3.0, theta0=0.15, solver=rs.Dop853(rtol=1e-11, max_step=0.01))
+    # steps of at most 5 ms: enough saved states between impacts to see a drift
+    return rs.simulate(rs.preset("housner-block"), rs.Sine(0.0, 1.0), 3.0, theta0=0.15, solver=rs.Dop853(rtol=1e-11, max_step=5e-3))
 
 
 def energy(res):

@@ -29,7 +29,9 @@ def test_high_frequency_no_slide_overturns_slide_keeps_rocking():
     # "from 0 s to 0.5 s the angular displacement in both cases is almost the same"
     import numpy as np
 
-    t = np.linspace(0.0, 0.5, 51)
-    th_ns = np.interp(t, ns.t, ns.theta)
-    th_sl = np.interp(t, sl.t, sl.theta)
+    # (in stick the two models are one: the same steps, the same states at the same times)
+    t = np.intersect1d(ns.t[ns.t <= 0.5], sl.t[sl.t <= 0.5])
+    assert len(t) >= 15 and t[-1] > 0.4
+    th_ns = ns.theta[np.searchsorted(ns.t, t)]
+    th_sl = sl.theta[np.searchsorted(sl.t, t)]
     assert np.max(np.abs(th_ns - th_sl)) < 1e-9

@@ -22,7 +22,7 @@ from ..contact.jacobians import J_C, J_Q, J_S, constraint_rows, n_rows
 from ..dynamics.rates import accelerations
 from ..dynamics.reduced import new_work
 from ..dynamics.state import (
-    ERR_DIM, FLIGHT, IDF, IDI, IW, NERR, NQ, NSITE, NY, OPEN, P_G, P_I, P_M, SEATED, STICK, mode_of, s_index,
+    ERR_DIM, IDF, IDI, IW, NERR, NQ, NSITE, NY, OPEN, P_G, P_I, P_M, STICK, mode_of, s_index,
 )  # fmt: skip
 from ..excitation import exc_eval
 from .events import (
@@ -515,15 +515,18 @@ def advance(y, t, t_end, h, con, P, S, frc, tab, ctl, rec, br):
     # step's end are the first stage of the next step (explicit RK: c[0] = 0)
     k0 = yd.copy()
     if h < 0.0:
-        # the first step after a switch: after an impact the released site comes
-        # down again within about 2 |theta'| / |theta''|; a step of a quarter of
-        # that lets the sign test see the gap open before it closes
+        # the first step after a switch.  Rocking on a pivot: after an impact the
+        # released site comes down again within about 2 |theta'| / |theta''|; a
+        # step of a quarter of that lets the sign test see the gap open before it
+        # closes, and is the step the motion's own time scale allows (the error
+        # control shortens it if not).  Otherwise (seated, sliding, free flight,
+        # a pivot at rest) at most -h, the solver's first step.
         h = -h
-        mode, _ = mode_of(cs)
+        _, pivot = mode_of(cs)
         w = abs(y[NQ + 2])
         a = abs(yd[NQ + 2])
-        if mode != SEATED and mode != FLIGHT and w > 0.0 and a > 0.0:
-            h = min(h, max(RESTART_FRACTION * w / a, RESTART_H_MIN))
+        if pivot >= 0 and w > 0.0 and a > 0.0:
+            h = max(RESTART_FRACTION * w / a, RESTART_H_MIN)
     while True:
         if t >= t_end:
             return REACHED_END, t, h
