@@ -68,7 +68,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--overturn", choices=("static", "fall"), help="overturning criterion (default: the preset's, static)")
     s.add_argument("--method", choices=("adaptive", "rk4"), default="adaptive")
     s.add_argument("--dt", type=_float("--dt"), help="rk4 step, s (default 1e-6)")
-    s.add_argument("--rtol", type=_float("--rtol"), help="adaptive relative tolerance (default 1e-9)")
+    s.add_argument("--rtol", type=_float("--rtol"), help="adaptive relative tolerance (default 1e-10, 1e-9 under a sampled record)")
     s.add_argument("--set", dest="settings", action="append", type=_setting, default=[], metavar="NAME=VALUE",
                    help="any model parameter, repeatable")  # fmt: skip
     s.add_argument("--out", help="write the time series to FILE.csv")
