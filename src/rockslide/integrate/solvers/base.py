@@ -12,6 +12,7 @@ import math
 
 import numpy as np
 
+from ...errors import ParameterError, check_positive
 from ..kernel import Control, Tableau
 
 #: the smallest step (s): below it an adaptive step has failed
@@ -62,6 +63,14 @@ class ExplicitRK:
             bool(self.adaptive), float(self.rtol), float(self.atol), float(max_step), H_MIN, int(self.n_sub),
             float(self.error_order),
         )  # fmt: skip
+
+    def check_tolerances(self) -> None:
+        """Refuse the settings of an adaptive method that no run can use."""
+        if not (check_positive("rtol", self.rtol) < 1e-2):
+            raise ParameterError("rtol", self.rtol, "a relative tolerance in (0, 0.01)")
+        check_positive("atol", self.atol)
+        if not (self.max_step > 0):
+            raise ParameterError("max_step", self.max_step, "a number > 0")
 
     def first_step(self) -> float:
         return self.dt if not self.adaptive else 1e-4

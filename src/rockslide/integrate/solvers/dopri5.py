@@ -7,7 +7,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...errors import ParameterError, check_positive
 from .base import ExplicitRK
 
 
@@ -53,8 +52,4 @@ class Dopri5(ExplicitRK):
     adaptive = True
 
     def __post_init__(self):
-        if not (check_positive("rtol", self.rtol) < 1e-2):
-            raise ParameterError("rtol", self.rtol, "a relative tolerance in (0, 0.01)")
-        check_positive("atol", self.atol)
-        if not (self.max_step > 0):
-            raise ParameterError("max_step", self.max_step, "a number > 0")
+        self.check_tolerances()
