@@ -87,8 +87,10 @@ def _save(fig, stem):
     plt = _plt()
     stem = Path(stem)
     paths = [stem.with_suffix(".png"), stem.with_suffix(".svg")]
-    for p in paths:
-        fig.savefig(p, dpi=DPI)
+    fig.savefig(paths[0], dpi=DPI)
+    # the layout found for the PNG holds for the SVG: not computed again
+    fig.set_layout_engine("none")
+    fig.savefig(paths[1], dpi=DPI)
     plt.close(fig)
     return paths
 

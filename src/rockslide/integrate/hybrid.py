@@ -33,6 +33,8 @@ from .result import Event, Result, build_series
 from .solvers import RK4, Dop853, Dopri5, ExplicitRK
 
 BUF_ROWS = 4096
+#: the default spacing of saved states of the adaptive methods (s), from the dense output
+SAVE_DT_ADAPTIVE = 5e-3
 #: rows of the compiled loop's event log
 LOG_ROWS = 512
 #: invariants of a run: a unilateral contact pulling, or friction beyond its
@@ -73,6 +75,10 @@ class _Run:
         if not solver.adaptive and solver.dt > exc_step:
             # a fixed step must resolve the excitation as the adaptive one does
             raise ParameterError("dt", solver.dt, f"a fixed step of at most {exc_step:.4g} s (1/16 of the excitation's period)")
+        if not solver.adaptive and 0.0 < save_dt < solver.dt * 2.0 / BUF_ROWS:
+            # more saved states in one fixed step than the buffer holds
+            lo = solver.dt * 2.0 / BUF_ROWS
+            raise ParameterError("save_dt", save_dt, f"0 (every step), a spacing of at least {lo:.3g} s, or < 0 (none)")
         self.solver = solver
         self.ctl = solver.control(exc_step)
         self.tab = solver.tableau()
@@ -112,17 +118,9 @@ class _Run:
     def save(self, t, y, st: ContactState):
         if self.save_dt < 0:
             return
-        buf, pos = self.rec.buf, self.rec.pos
-        if pos[kn.REC_N] >= buf.shape[0]:
+        if self.rec.pos[kn.REC_N] >= self.rec.buf.shape[0]:
             self.flush()
-        row = buf[int(pos[kn.REC_N])]
-        row[0] = t
-        row[1 : 1 + NY] = y
-        row[kn.COL_CS : kn.COL_CS + NSITE] = st.cs
-        row[kn.COL_SIG : kn.COL_SIG + NSITE] = st.sig
-        row[kn.COL_FEAT : kn.COL_FEAT + NSITE] = st.feat
-        pos[kn.REC_N] += 1
-        pos[kn.REC_LAST] = t
+        kn.record_row(self.rec.buf, self.rec.pos, float(t), np.ascontiguousarray(y, dtype=float), st.cs, st.sig, st.feat)
 
     def flush(self):
         n = int(self.rec.pos[kn.REC_N])
@@ -533,8 +531,10 @@ def simulate(
     a sampled record, see ``_adaptive_for``) or ``"rk4"`` (fixed step
     ``dt``, default 1e-6 s), or pass a ``solver`` object.
     ``theta0``/``omega0``: initial tilt (rad) and rate (rad/s) for free
-    rocking.  ``save_dt``: spacing of saved states (0: every step, negative:
-    none but events; default 0 for adaptive and 1e-4 s for fixed steps).
+    rocking.  ``save_dt``: spacing of saved states, taken from the dense
+    output (0: every step's end, negative: none but events; default 5 ms
+    for adaptive, 1e-4 s or the step for fixed steps); the states at every event
+    are saved as well.
     ``rocking_angle``: |theta| that counts as rocking (paper: 0.01 rad);
     ``omega_rest``: impacts leaving less angular velocity seat the body.
     ``xtol``: time tolerance of event location (s).
@@ -551,7 +551,7 @@ def simulate(
     check_positive("xtol", xtol)
     solver = _solver_from(method, rtol, dt, solver, exc, duration)
     if save_dt is None:
-        save_dt = 0.0 if solver.adaptive else 1e-4
+        save_dt = SAVE_DT_ADAPTIVE if solver.adaptive else max(1e-4, solver.dt)
     save_dt = float(save_dt)
     compiled = model.impact.kernel() is not None
     if engine is None:

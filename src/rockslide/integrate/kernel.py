@@ -439,6 +439,21 @@ def _track(stats, slot, value, t):
 
 
 @njit(cache=True, _nrt=False)
+def record_row(buf, pos, t, y, cs, sig, feat):
+    """Append the row ``[t, y, cs, sig, feat]`` to the recorder's buffer."""
+    n = int(pos[REC_N])
+    buf[n, 0] = t
+    for m in range(NY):
+        buf[n, 1 + m] = y[m]
+    for k in range(NSITE):
+        buf[n, COL_CS + k] = cs[k]
+        buf[n, COL_SIG + k] = sig[k]
+        buf[n, COL_FEAT + k] = feat[k]
+    pos[REC_N] = n + 1
+    pos[REC_LAST] = t
+
+
+@njit(cache=True, _nrt=False)
 def _stages(i0, i1, t, h, y, K, A, c, cs, sig, feat, P, S, frc, ytmp, yd, lam, wk):
     """Stages ``i0 .. i1 - 1`` of a step from ``(t, y)`` into ``K``."""
     for i in range(i0, i1):
@@ -530,9 +545,14 @@ def advance(y, t, t_end, h, con, P, S, frc, tab, ctl, rec, br):
     while True:
         if t >= t_end:
             return REACHED_END, t, h
-        if pos[REC_N] >= buf.shape[0]:
-            return BUFFER_FULL, t, h
         h = min(h, ctl.max_step)
+        if ctl.adaptive and rec.save_dt > 0.0:
+            # a step spans no more save times than the buffer holds
+            h = min(h, (buf.shape[0] - 3) * rec.save_dt)
+        # room for the rows of one step: its end, and with save_dt > 0 one per save time in it
+        room = 1.0 if rec.save_dt <= 0.0 else 2.0 + h / rec.save_dt
+        if pos[REC_N] + room > buf.shape[0]:
+            return BUFFER_FULL, t, h
         last = False
         h_free = -1.0  # the proposed step, kept when a step is cut at a breakpoint
         nb = breaks.shape[0]
@@ -653,6 +673,13 @@ def advance(y, t, t_end, h, con, P, S, frc, tab, ctl, rec, br):
             _track(stats, ST_CONE, inv[j, 2], ts)
         stats[ST_RESIDUAL] = max(stats[ST_RESIDUAL], res)
         stats[ST_STEPS] += 1.0
+        if rec.save_dt > 0.0:
+            # the save times within the step, on its dense output
+            ts = pos[REC_LAST] + rec.save_dt
+            while ts < tn:
+                dense_eval(y, K, Pd, h, (ts - t) / h, ytmp)
+                record_row(buf, pos, ts, ytmp, cs, sig, feat)
+                ts = pos[REC_LAST] + rec.save_dt
         for m in range(NY):
             y[m] = ynew[m]
         energy_check(y, P, stats)
@@ -664,16 +691,7 @@ def advance(y, t, t_end, h, con, P, S, frc, tab, ctl, rec, br):
             k0[m] = yd_end[m]
         t = tn
         if rec.save_dt >= 0.0 and (t - pos[REC_LAST] >= rec.save_dt or last):
-            n = int(pos[REC_N])
-            buf[n, 0] = t
-            for m in range(NY):
-                buf[n, 1 + m] = y[m]
-            for k in range(NSITE):
-                buf[n, COL_CS + k] = cs[k]
-                buf[n, COL_SIG + k] = sig[k]
-                buf[n, COL_FEAT + k] = feat[k]
-            pos[REC_N] = n + 1
-            pos[REC_LAST] = t
+            record_row(buf, pos, t, y, cs, sig, feat)
         if last:
             t = t_end
         if ctl.adaptive:

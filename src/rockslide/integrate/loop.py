@@ -128,19 +128,8 @@ def _log(buf, pos, t, kind, site):
 
 @njit(cache=True)
 def _save(rec, t, y, con):
-    if rec.save_dt < 0.0:
-        return
-    n = int(rec.pos[kn.REC_N])
-    row = rec.buf[n]
-    row[0] = t
-    for m in range(y.shape[0]):
-        row[1 + m] = y[m]
-    for k in range(NSITE):
-        row[kn.COL_CS + k] = con.cs[k]
-        row[kn.COL_SIG + k] = con.sig[k]
-        row[kn.COL_FEAT + k] = con.feat[k]
-    rec.pos[kn.REC_N] = n + 1
-    rec.pos[kn.REC_LAST] = t
+    if rec.save_dt >= 0.0:
+        kn.record_row(rec.buf, rec.pos, t, y, con.cs, con.sig, con.feat)
 
 
 @njit("void(f8[::1], f8[::1])", cache=True, _nrt=False)
