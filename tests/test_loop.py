@@ -182,3 +182,19 @@ def test_a_site_resting_after_its_gap_closes_does_not_impact(engine):
     r = rs.simulate(model, SINE, 0.15, method="rk4", dt=1e-6, save_dt=-1, engine=engine)
     assert [(e.kind, e.site) for e in r.events] == [("uplift", "B")]
     assert r.status == "completed"
+
+
+@pytest.mark.parametrize("engine", ["compiled", "python"])
+def test_saved_states_every_save_dt_up_to_each_event(engine):
+    # the dense output fills the saved times of every step, the one ending at an event too
+    r = rs.simulate(rs.preset("housner-block"), rs.Sine(0.0, 1.0), 3.0, theta0=0.1, save_dt=5e-3, engine=engine)
+    assert len([e for e in r.events if e.kind == "impact"]) >= 10
+    assert np.max(np.diff(r.t)) <= 5e-3 * (1 + 1e-9)
+    assert len(r.t) >= 3.0 / 5e-3
+
+
+def test_a_fixed_step_cut_at_a_breakpoint_is_full_again_after_it():
+    # a pulse ends at a breakpoint; rk4 takes its full step again after the cut one
+    dt, duration = 1e-4, 1.0
+    r = rs.simulate(rs.preset("housner-block"), rs.Pulse("one-sine", 3.0, 3.0), duration, method="rk4", dt=dt)
+    assert r.summary()["n_steps"] <= duration / dt + 3

@@ -35,6 +35,8 @@ from .solvers import RK4, Dop853, Dopri5, ExplicitRK
 BUF_ROWS = 4096
 #: the default spacing of saved states of the adaptive methods (s), from the dense output
 SAVE_DT_ADAPTIVE = 5e-3
+#: a run keeps at most this many saved states (about 200 MB)
+MAX_SAVED_ROWS = 1_000_000
 #: rows of the compiled loop's event log
 LOG_ROWS = 512
 #: invariants of a run: a unilateral contact pulling, or friction beyond its
@@ -75,6 +77,9 @@ class _Run:
         if not solver.adaptive and solver.dt > exc_step:
             # a fixed step must resolve the excitation as the adaptive one does
             raise ParameterError("dt", solver.dt, f"a fixed step of at most {exc_step:.4g} s (1/16 of the excitation's period)")
+        if save_dt > 0.0 and duration / save_dt > MAX_SAVED_ROWS:
+            lo = duration / MAX_SAVED_ROWS
+            raise ParameterError("save_dt", save_dt, f"a spacing of at least {lo:.3g} s for {duration:g} s (at most {MAX_SAVED_ROWS} saved states), or < 0 (none)")
         if not solver.adaptive and 0.0 < save_dt < solver.dt * 2.0 / BUF_ROWS:
             # more saved states in one fixed step than the buffer holds
             lo = solver.dt * 2.0 / BUF_ROWS
@@ -304,6 +309,9 @@ class _Run:
             return "failed", str(exc), t
         h = self.solver.first_step()
         armed = np.zeros(NEV, dtype=np.bool_)  # set by advance from the start of each state
+        # the same rows for advance as the compiled loop gives it (its steps depend on them with save_dt > 0)
+        rec = self.rec
+        rec_step = kn.Recorder(rec.buf[: rec.buf.shape[0] - lp.ROWS_RESERVED], rec.save_dt, rec.stats, rec.pos)
         same_time = 0
         last_switch = -1.0
         self.save(t, y, st)
@@ -312,7 +320,7 @@ class _Run:
         while True:
             self.set_enabled(st)
             con = kn.Contact(st.cs, st.sig, st.feat, self.enabled, armed, self.touch_arm)
-            code, t, h = kn.advance(y, t, self.duration, h, con, self.P, self.S, self.frc, self.tab, self.ctl, self.rec, br)
+            code, t, h = kn.advance(y, t, self.duration, h, con, self.P, self.S, self.frc, self.tab, self.ctl, rec_step, br)
             self.t_now = t
             if code == kn.REACHED_END:
                 break
@@ -327,6 +335,8 @@ class _Run:
             k, t_e, y_e = kn.locate_first(br, con, self.P, self.S, self.frc, self.xtol, self.stats)
             self.y_last = y_e
             t = t_e
+            if self.save_dt > 0:
+                kn.record_until(self.rec, br, t_e, st.cs, st.sig, st.feat, np.empty(NY))
             self.save(t_e, y_e, st)
             # guard against switches that never let time advance
             same_time = same_time + 1 if t_e - last_switch <= STALL_DT else 0

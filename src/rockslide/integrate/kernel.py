@@ -454,6 +454,20 @@ def record_row(buf, pos, t, y, cs, sig, feat):
 
 
 @njit(cache=True, _nrt=False)
+def record_until(rec, br, t_e, cs, sig, feat, y):
+    """The save times before the event at ``t_e`` in the bracketed step, on its dense output (``y``: scratch)."""
+    if rec.save_dt <= 0.0:
+        return
+    t0 = br.tsub[BR_T0]
+    h = br.tsub[BR_H]
+    ts = rec.pos[REC_LAST] + rec.save_dt
+    while ts < t_e:
+        dense_eval(br.y0, br.K, br.Pd, h, (ts - t0) / h, y)
+        record_row(rec.buf, rec.pos, ts, y, cs, sig, feat)
+        ts = rec.pos[REC_LAST] + rec.save_dt
+
+
+@njit(cache=True, _nrt=False)
 def _stages(i0, i1, t, h, y, K, A, c, cs, sig, feat, P, S, frc, ytmp, yd, lam, wk):
     """Stages ``i0 .. i1 - 1`` of a step from ``(t, y)`` into ``K``."""
     for i in range(i0, i1):
@@ -547,12 +561,8 @@ def advance(y, t, t_end, h, con, P, S, frc, tab, ctl, rec, br):
             return REACHED_END, t, h
         h = min(h, ctl.max_step)
         if ctl.adaptive and rec.save_dt > 0.0:
-            # a step spans no more save times than the buffer holds
-            h = min(h, (buf.shape[0] - 3) * rec.save_dt)
-        # room for the rows of one step: its end, and with save_dt > 0 one per save time in it
-        room = 1.0 if rec.save_dt <= 0.0 else 2.0 + h / rec.save_dt
-        if pos[REC_N] + room > buf.shape[0]:
-            return BUFFER_FULL, t, h
+            # a step (stretched onto an end at most) spans no more save times than the buffer holds
+            h = min(h, (buf.shape[0] - 3) * rec.save_dt / STEP_STRETCH)
         last = False
         h_free = -1.0  # the proposed step, kept when a step is cut at a breakpoint
         nb = breaks.shape[0]
@@ -564,6 +574,10 @@ def advance(y, t, t_end, h, con, P, S, frc, tab, ctl, rec, br):
         elif i_break[0] < nb and t + STEP_STRETCH * h >= breaks[i_break[0]]:
             h_free = h
             h = breaks[i_break[0]] - t
+        # room for the rows of this step: its end, and with save_dt > 0 one per save time in it
+        room = 1.0 if rec.save_dt <= 0.0 else 2.0 + math.ceil(h / rec.save_dt)
+        if pos[REC_N] + room > buf.shape[0]:
+            return BUFFER_FULL, t, max(h, h_free)
         # stages
         for m in range(NY):
             K[0, m] = k0[m]
@@ -696,3 +710,6 @@ def advance(y, t, t_end, h, con, P, S, frc, tab, ctl, rec, br):
             t = t_end
         if ctl.adaptive:
             h = max(h * fac, h_free)
+        elif h_free > 0.0:
+            # a fixed step cut at a breakpoint: the next one is the full step again
+            h = h_free

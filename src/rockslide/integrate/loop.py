@@ -70,8 +70,8 @@ SW_GO, SW_OVERTURNED, SW_FAILED = range(3)
 class Settings(NamedTuple):
     """A run's settings: its end, event tolerance, first step and the impact law.
 
-    ``h_first``: the first step of a state (adaptive: an upper bound, see
-    ``advance``); ``law``/``law_par`` and ``plastic``/``plastic_par``: the
+    ``h_first``: the first step of a state (adaptive: at most this, except
+    while rocking on a pivot, see ``advance``); ``law``/``law_par`` and ``plastic``/``plastic_par``: the
     impact law and its plastic version (codes of
     :mod:`~rockslide.contact.impact_kernels`); ``mu``, ``mu0``: friction of
     an impact (infinite in the no-slide model); ``Md``: ``(M, M, I)``.
@@ -395,6 +395,7 @@ def run_hybrid(y, con, P, S, frc, tab, ctl, rec, rec_step, br, st, lg, pr):
         _copy(y_e, pr.y_last)
         t = t_e
         lp[LP_T] = t
+        kn.record_until(rec, br, t_e, con.cs, con.sig, con.feat, y)
         _save(rec, t_e, y_e, con)
         # guard against switches that never let time advance
         lp[LP_SAME] = lp[LP_SAME] + 1.0 if t_e - lp[LP_LAST_SWITCH] <= STALL_DT else 0.0
