@@ -185,9 +185,11 @@ def _simulate(args) -> int:
             raise ParameterError(f"--{name}", getattr(args, name), "a number > 0")
     model = preset(args.preset, slide=args.model == "slide", **overrides)
     excitation, duration, what = _excitation(args)
+    # the summary needs no time series: keep one only for a file or a picture
+    series = args.out or args.plot or args.animate
     res = simulate(
         model, excitation, duration, method=args.method, rtol=args.rtol, dt=args.dt, theta0=args.theta0,
-        omega0=args.omega0,
+        omega0=args.omega0, save_dt=None if series else -1.0,
     )  # fmt: skip
     if args.out:
         res.to_csv(args.out)
