@@ -1,11 +1,14 @@
 """The hybrid loop: integrate a contact state, locate its first event, switch.
 
-States and switches follow MODEL.md section 4.  The compiled
-:func:`~rockslide.integrate.kernel.advance` steps one contact state until
-an event function changes sign; here the root is located on the dense
-output, the event is applied (a site opens, a face ends, a site closes
-with an impact), and the next contact state is chosen so that it is
-consistent (:mod:`rockslide.integrate.modes`).
+States and switches follow MODEL.md section 4.  :func:`simulate` is the
+entry point.  The compiled :func:`~rockslide.integrate.kernel.advance`
+steps one contact state until an event function changes sign; the root
+is located on the dense output, the event is applied (a site opens, a
+face ends, a site closes with an impact), and the next contact state is
+chosen so that it is consistent (:mod:`rockslide.integrate.modes`).  The
+loop doing this is written twice: compiled in :mod:`rockslide.integrate.loop`
+(the default), and here in Python (``engine="python"``), the reference the
+tests compare it with and the loop for impact laws written in Python.
 """
 
 from __future__ import annotations

@@ -2,13 +2,14 @@
 
 :func:`advance` steps one contact state of the hybrid system (site states
 ``cs``, slip directions ``sig``, features ``feat``) with any explicit
-Runge-Kutta tableau ``(A, b, c, e, Pd)`` (``e`` the error weights, ``Pd``
-the dense-output polynomial coefficients), projects every accepted state
-back onto the constraints of the closed sites, samples the event functions
-inside each step on the dense output and stops at the first step with a
-sign change, leaving the step's data for :func:`locate_first`.  What happens at
-an event lives in :mod:`rockslide.integrate.hybrid`; the solvers only give
-tableaus.
+Runge-Kutta tableau (:class:`Tableau`: ``e`` and ``e3`` the error weights,
+``Pd`` the dense-output polynomial coefficients), projects every accepted
+state back onto the constraints of the closed sites, samples the event
+functions inside each step on the dense output and stops at the first step
+with a sign change, leaving the step's data for :func:`locate_first`.  What
+happens at an event lives in :mod:`rockslide.integrate.loop` (and its
+Python reference in :mod:`rockslide.integrate.hybrid`); the solvers only
+give tableaus.
 """
 
 import math
