@@ -198,3 +198,20 @@ def test_a_fixed_step_cut_at_a_breakpoint_is_full_again_after_it():
     dt, duration = 1e-4, 1.0
     r = rs.simulate(rs.preset("housner-block"), rs.Pulse("one-sine", 3.0, 3.0), duration, method="rk4", dt=dt)
     assert r.summary()["n_steps"] <= duration / dt + 3
+
+
+def test_many_saved_states_in_one_step_fill_the_buffer_in_turns():
+    # the seated block takes long steps; 1 us spacing puts thousands of saved states
+    # into each, across many buffer refills, and onto the stretched last step
+    save_dt, duration = 1e-6, 0.0415
+    r = rs.simulate(rs.preset("housner-block"), rs.Sine(0.0, 1.0), duration, save_dt=save_dt)
+    assert r.status == "completed"
+    d = np.diff(r.t)
+    assert np.all(d > 0) and np.max(d) <= save_dt * (1 + 1e-6)
+    assert len(r.t) == pytest.approx(duration / save_dt, abs=3)
+    np.testing.assert_array_equal(r.theta, 0.0)
+
+
+def test_a_save_spacing_beyond_the_rows_a_run_keeps_is_refused():
+    with pytest.raises(rs.ParameterError, match="save_dt"):
+        rs.simulate(rs.preset("housner-block"), rs.Sine(1.0, 1.0), 10.0, save_dt=1e-9)
