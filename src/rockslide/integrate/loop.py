@@ -24,14 +24,16 @@ import numpy as np
 from numba import njit
 
 from ..contact.geometry import CORNER_HI, CORNER_LO, EXT_HI, EXT_LO, FACE
-from ..contact.impact_kernels import GAP_CLOSE, O_PN, O_PT, O_REGIME, O_SEATED, O_V, REG_SLIDE, V_PLASTIC, apply_law, kinetic
+from ..contact.impact_kernels import (
+    GAP_CLOSE, O_PN, O_PT, O_REGIME, O_SEATED, O_V, REG_SLIDE, V_PLASTIC, apply_law, contact_row, kinetic,
+)  # fmt: skip
 from ..contact.impact import frame_data
-from ..dynamics.state import FLIGHT, IDI, NQ, NSITE, OPEN, P_I, P_M, SEATED, SLIDING, SLIP, holds_pull, mode_of, s_index
+from ..dynamics.state import FLIGHT, IDI, NQ, NSITE, OPEN, SEATED, SLIDING, SLIP, holds_pull, mode_of, s_index
 from . import kernel as kn
 from .events import (
     EV_FACE, EV_FALL, EV_FRIC, EV_GAP, EV_LAMN, EV_OVERTURN, EV_ROCKING,
 )  # fmt: skip
-from .modes import BELOW_BASE, CHOSEN, approaching_site, choose_state, site_kinematics
+from .modes import BELOW_BASE, CHOSEN, approaching_site, choose_state, rest_on_both, site_kinematics, stop_normal
 
 #: more than STALL_COUNT switches each within STALL_DT seconds of the last: no progress
 STALL_DT = 1e-11
@@ -147,47 +149,6 @@ def _fail(pr, kind, t, site, value):
     pr.fail[FL_VALUE] = value
 
 
-@njit("void(f8[:, :, ::1], f8[::1], f8[::1], i8[::1], i8)", cache=True)
-def _remove_normal(S, P, y, sites, n):
-    """Remove the normal velocity of ``sites[:n]`` (mass-weighted, in place)."""
-    fr = np.empty((NSITE, 5))
-    feat = np.full(NSITE, -1, dtype=np.int64)
-    frame_data(S, y[0], y[1], y[2], feat, fr)
-    Gm = np.empty((2, 3))
-    for i in range(n):
-        k = sites[i]
-        nx, ny = fr[k, 2], fr[k, 3]
-        Gm[i, 0] = nx
-        Gm[i, 1] = ny
-        Gm[i, 2] = fr[k, 0] * ny - fr[k, 1] * nx
-    v0 = Gm[0, 0] * y[NQ] + Gm[0, 1] * y[NQ + 1] + Gm[0, 2] * y[NQ + 2]
-    v1 = Gm[1, 0] * y[NQ] + Gm[1, 1] * y[NQ + 1] + Gm[1, 2] * y[NQ + 2] if n > 1 else 0.0
-    kn.mass_weighted_removal(Gm, n, v0, v1, 1.0 / P[P_M], 1.0 / P[P_I], y, NQ)
-
-
-@njit(cache=True)
-def rest_on_both(S, P, Md, y, keep_slide):
-    """Put the body on both sites: velocities to zero, or with ``keep_slide`` to
-    the part that keeps both gaps closed; returns the energy removed."""
-    T0 = kinetic(y[NQ : NQ + 3], Md)
-    if keep_slide:
-        _remove_normal(S, P, y, np.array([0, 1]), 2)
-        for m in range(NQ + 3, 2 * NQ):
-            y[m] = 0.0
-    else:
-        for m in range(NQ, 2 * NQ):
-            y[m] = 0.0
-    return T0 - kinetic(y[NQ : NQ + 3], Md)
-
-
-@njit(cache=True)
-def stop_normal(S, P, Md, y, k):
-    """Remove the normal velocity of site k (mass-weighted); returns the energy removed."""
-    T0 = kinetic(y[NQ : NQ + 3], Md)
-    _remove_normal(S, P, y, np.array([k, -1]), 1)
-    return T0 - kinetic(y[NQ : NQ + 3], Md)
-
-
 @njit(cache=True, inline="always")
 def _recent(pr, row, t):
     """Whether the last ``ZENO_COUNT`` impacts of ring ``row`` all lie within ``ZENO_WINDOW`` of ``t``."""
@@ -203,8 +164,9 @@ def _impact(j, cs, y, t, P, S, st, pr, lg):
     frame_data(S, y[0], y[1], y[2], feat, fr)
     _, pivot = mode_of(cs)
     qd = y[NQ : NQ + 3].copy()
-    nx, ny = fr[j, 2], fr[j, 3]
-    vn = nx * qd[0] + ny * qd[1] + (fr[j, 0] * ny - fr[j, 1] * nx) * qd[2]
+    Nj = np.empty(3)
+    contact_row(fr, j, False, Nj)
+    vn = Nj[0] * qd[0] + Nj[1] * qd[1] + Nj[2] * qd[2]
     out = np.empty(7)
     if _recent(pr, j, t) or -vn < V_PLASTIC:
         apply_law(st.plastic, st.plastic_par, qd, st.Md, fr, j, pivot, st.mu, st.mu0, out)
@@ -220,7 +182,7 @@ def _impact(j, cs, y, t, P, S, st, pr, lg):
     slide = out[O_REGIME] == REG_SLIDE
     both = fr[0, 4] <= GAP_CLOSE and fr[1, 4] <= GAP_CLOSE
     if both and (seated or _recent(pr, NSITE, t) or abs(out[O_V + 2]) < st.omega_rest):
-        lost += rest_on_both(S, P, st.Md, y, slide and not seated)
+        lost += rest_on_both(S, st.Md, y, slide and not seated)
     y[IDI] += lost
     row = lg.buf[_log(lg.buf, lg.pos, t, K_IMPACT, j)]
     row[LG_W_BEFORE] = qd[2]
@@ -262,7 +224,7 @@ def settle(con, y, t, closing, P, S, frc, st, pr, lg):
         if 0.0 <= vn < V_PLASTIC:
             # it touches, leaving too slowly ever to clear the base: it rests on it
             # (and its normal velocity, now zero to round-off, is no approach)
-            y[IDI] += stop_normal(S, P, st.Md, y, closing)
+            y[IDI] += stop_normal(S, st.Md, y, closing)
             first = -1
     old_cs = con.cs.copy()
     old_sig = con.sig.copy()

@@ -48,8 +48,8 @@ from ..contact.geometry import (
     n_params,
     nearest_feature,
 )
-from ..contact.impact import contact_frames
-from ..contact.impact_kernels import GAP_CLOSE, V_TOL, kinetic
+from ..contact.impact import contact_frames, frame_data
+from ..contact.impact_kernels import GAP_CLOSE, V_TOL, contact_row, kinetic
 from ..dynamics.rates import accelerations
 from ..dynamics.reduced import new_work
 from ..dynamics.state import (
@@ -323,6 +323,44 @@ class ContactState:
         return ContactState(self.cs.copy(), self.sig.copy(), feat)
 
 
+@njit("void(f8[:, :, ::1], f8[::1], f8[::1], i8[::1], i8)", cache=True)
+def _remove_normal(S, Md, y, sites, n):
+    """Remove the normal velocity of ``sites[:n]`` at their nearest features (mass-weighted, in place)."""
+    fr = np.empty((NSITE, 5))
+    feat = np.full(NSITE, -1, dtype=np.int64)
+    frame_data(S, y[0], y[1], y[2], feat, fr)
+    Gm = np.empty((2, 3))
+    for i in range(n):
+        contact_row(fr, sites[i], False, Gm[i])
+    v0 = Gm[0, 0] * y[NQ] + Gm[0, 1] * y[NQ + 1] + Gm[0, 2] * y[NQ + 2]
+    v1 = Gm[1, 0] * y[NQ] + Gm[1, 1] * y[NQ + 1] + Gm[1, 2] * y[NQ + 2] if n > 1 else 0.0
+    mass_weighted_removal(Gm, n, v0, v1, 1.0 / Md[0], 1.0 / Md[2], y, NQ)
+
+
+@njit(cache=True)
+def rest_on_both(S, Md, y, keep_slide):
+    """Put the body on both sites (in place): velocities to zero, or with
+    ``keep_slide`` to the part that keeps both gaps closed (the sliding
+    motion, mass-weighted projection); returns the energy removed."""
+    T0 = kinetic(y[NQ : NQ + 3], Md)
+    if keep_slide:
+        _remove_normal(S, Md, y, np.array([0, 1]), 2)
+        for m in range(NQ + 3, 2 * NQ):
+            y[m] = 0.0
+    else:
+        for m in range(NQ, 2 * NQ):
+            y[m] = 0.0
+    return T0 - kinetic(y[NQ : NQ + 3], Md)
+
+
+@njit(cache=True)
+def stop_normal(S, Md, y, k):
+    """Remove the normal velocity of site k (mass-weighted, in place); returns the energy removed."""
+    T0 = kinetic(y[NQ : NQ + 3], Md)
+    _remove_normal(S, Md, y, np.array([k, -1]), 1)
+    return T0 - kinetic(y[NQ : NQ + 3], Md)
+
+
 class ModeChooser:
     """Contact geometry at a switch and the enumeration of consistent states."""
 
@@ -358,32 +396,14 @@ class ModeChooser:
         return None if k < 0 else int(k)
 
     def rest_on_both(self, y, keep_slide=False):
-        """Put the body on both sites; returns the state and the energy removed.
-
-        The velocities go to zero, or with ``keep_slide`` to the part that
-        keeps both gaps closed (the sliding motion, mass-weighted projection).
-        """
-        y = y.copy()
-        qd = y[NQ : NQ + 3].copy()
-        T0 = kinetic(qd, self.Mdiag)
-        y[NQ : NQ + NQ] = 0.0
-        if keep_slide:
-            G = np.array([f.N() for f in self.frames(y)])
-            y[NQ : NQ + 3] = qd
-            self._remove(G, y)
-        return y, T0 - kinetic(y[NQ : NQ + 3], self.Mdiag)
-
-    def _remove(self, G, y):
-        """Remove the velocity along the rows ``G`` (mass-weighted, in place)."""
-        v = G @ y[NQ : NQ + 3]
-        mass_weighted_removal(G, len(G), v[0], v[1] if len(G) > 1 else 0.0, 1.0 / self.Mdiag[0], 1.0 / self.Mdiag[2], y, NQ)
+        """Put the body on both sites (see :func:`rest_on_both`); returns the state and the energy removed."""
+        y = np.array(y, dtype=float)
+        return y, rest_on_both(self.S, self.Mdiag, y, bool(keep_slide))
 
     def stop_normal(self, y, k):
-        """Remove the normal velocity of site k (mass-weighted); returns the state and the energy removed."""
-        y = y.copy()
-        qd = y[NQ : NQ + 3].copy()
-        self._remove(self.frames(y)[k].N()[None, :], y)
-        return y, kinetic(qd, self.Mdiag) - kinetic(y[NQ : NQ + 3], self.Mdiag)
+        """Remove the normal velocity of site k (see :func:`stop_normal`); returns the state and the energy removed."""
+        y = np.array(y, dtype=float)
+        return y, stop_normal(self.S, self.Mdiag, y, int(k))
 
     def next_feature(self, k, f, y):
         """Feature after a face event: from the face to the end corner reached, or back."""
