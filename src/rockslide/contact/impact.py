@@ -430,5 +430,5 @@ def impact(model, q, v, site, law=None) -> ImpactOutcome:
     if float(frames[j].N() @ v) >= 0.0:
         # the site does not move towards the base: no impact
         return ImpactOutcome(v.copy(), (0.0, 0.0), 0.0, "stick", {})
-    mu, mu0 = (model.mu, model.mu0) if model.slide else (math.inf, math.inf)
+    mu, mu0 = model.impact_friction
     return law.apply(v, frames, j, pivot, Mdiag, mu, mu0)

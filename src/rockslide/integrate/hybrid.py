@@ -50,6 +50,14 @@ FORCE_TOL = 1e-8
 ENGINES = ("compiled", "python")
 
 
+def _completed():
+    return "The run reached its end time."
+
+
+def _overturned(t):
+    return f"The body overturned at t = {t:.6f} s."
+
+
 def _step_failed(t, state_name):
     return f"Step size fell below its floor at t = {t:.9g} s in state {state_name}."
 
@@ -70,11 +78,12 @@ class _Run:
     reference (and the one for an impact law written in Python).
     """
 
-    def __init__(self, model, exc, duration, solver, save_dt, rocking_angle, omega_rest, xtol, engine="compiled"):
+    def __init__(self, model, exc, duration, solver, save_dt, rocking_angle, omega_rest, xtol, engine="compiled", exc_pack=None):
         self.engine = engine
         self.model = model
         self.P, self.S = model.pack(rocking_angle)
-        self.exc_pack = exc.pack(duration)
+        # (a callable excitation is sampled when packed: simulate packs it once)
+        self.exc_pack = exc.pack(duration) if exc_pack is None else exc_pack
         self.ekind, self.epar, self.etab, exc_step, self.breaks = self.exc_pack
         self.i_break = np.zeros(1, dtype=np.int64)
         if not solver.adaptive and solver.dt > exc_step:
@@ -112,6 +121,9 @@ class _Run:
         # (the compiled loop keeps ROWS_RESERVED rows from advance)
         rows = BUF_ROWS if save_dt >= 0 else 1 + lp.ROWS_RESERVED
         self.rec = kn.Recorder(np.zeros((rows, kn.ROW_WIDTH)), save_dt, self.stats, np.zeros(2))
+        # advance sees the same rows less ROWS_RESERVED, in both loops (the compiled one saves
+        # two rows at a switch; with save_dt > 0 the steps depend on the rows)
+        self.rec_step = kn.Recorder(self.rec.buf[: rows - lp.ROWS_RESERVED], save_dt, self.stats, self.rec.pos)
         self.stats[kn.ST_PEN] = self.stats[kn.ST_PULL] = self.stats[kn.ST_CONE] = -math.inf
         self.t_first_negative_lam_n = None
         self.t_static_limit = None
@@ -178,8 +190,7 @@ class _Run:
         law = self.model.impact
         if bouncing or -float(frames[j].N() @ qd) < V_PLASTIC:
             law = law.plastic()
-        # the no-slide model: contacts never slip, during impacts either
-        mu, mu0 = (self.model.mu, self.model.mu0) if self.model.slide else (math.inf, math.inf)
+        mu, mu0 = self.model.impact_friction
         out = law.apply(qd, frames, j, pivot if pivot >= 0 else None, self.chooser.Mdiag, mu, mu0)
         at_site.append(t)
         self.impact_times.append(t)
@@ -241,7 +252,7 @@ class _Run:
     def _run_compiled(self, y, st: ContactState, br):
         model = self.model
         law, plastic = model.impact.kernel(), model.impact.plastic().kernel()
-        mu, mu0 = (model.mu, model.mu0) if model.slide else (math.inf, math.inf)
+        mu, mu0 = model.impact_friction
         settings = lp.Settings(
             float(self.duration), float(self.xtol), float(self.solver.first_step()), float(self.omega_rest),
             bool(self.fall), bool(model.slide), float(self.chooser.acc_tol), int(law[0]),
@@ -249,8 +260,6 @@ class _Run:
             self.chooser.Mdiag,
         )  # fmt: skip
         con = kn.Contact(st.cs.copy(), st.sig.copy(), st.feat.copy(), self.enabled, np.zeros(NEV, dtype=np.bool_), self.touch_arm)
-        rec = self.rec
-        rec_step = kn.Recorder(rec.buf[: rec.buf.shape[0] - lp.ROWS_RESERVED], rec.save_dt, rec.stats, rec.pos)
         self.lg = lp.Log(np.zeros((LOG_ROWS, lp.LG_WIDTH)), np.zeros(1))
         lps = np.zeros(lp.N_LP)
         lps[lp.LP_LAST_SWITCH] = -1.0
@@ -260,7 +269,7 @@ class _Run:
         )
         y = y.copy()
         while True:
-            code = lp.run_hybrid(y, con, self.P, self.S, self.frc, self.tab, self.ctl, rec, rec_step, br, settings, self.lg, pr)
+            code = lp.run_hybrid(y, con, self.P, self.S, self.frc, self.tab, self.ctl, self.rec, self.rec_step, br, settings, self.lg, pr)
             self.t_now = t = float(lps[lp.LP_T])
             self.flush_log()
             if code == lp.PAUSE_ROWS:
@@ -272,9 +281,9 @@ class _Run:
         self.t_first_negative_lam_n = None if math.isnan(tn) else float(tn)
         self.t_static_limit = None if math.isnan(ts) else float(ts)
         if code == lp.END_COMPLETED:
-            return "completed", "The run reached its end time.", t
+            return "completed", _completed(), t
         if code == lp.END_OVERTURNED:
-            return "overturned", f"The body overturned at t = {t:.6f} s.", t
+            return "overturned", _overturned(t), t
         return "failed", self.compiled_failure(pr.fail), t
 
     def compiled_failure(self, fail) -> str:
@@ -305,16 +314,13 @@ class _Run:
     def _run_reference(self, y, st: ContactState, br):
         t = 0.0
         status = "completed"
-        message = "The run reached its end time."
+        message = _completed()
         try:
             st, y = self.settle(st, y, t)
         except Inconsistent as exc:
             return "failed", str(exc), t
         h = self.solver.first_step()
         armed = np.zeros(NEV, dtype=np.bool_)  # set by advance from the start of each state
-        # the same rows for advance as the compiled loop gives it (its steps depend on them with save_dt > 0)
-        rec = self.rec
-        rec_step = kn.Recorder(rec.buf[: rec.buf.shape[0] - lp.ROWS_RESERVED], rec.save_dt, rec.stats, rec.pos)
         same_time = 0
         last_switch = -1.0
         self.save(t, y, st)
@@ -323,7 +329,7 @@ class _Run:
         while True:
             self.set_enabled(st)
             con = kn.Contact(st.cs, st.sig, st.feat, self.enabled, armed, self.touch_arm)
-            code, t, h = kn.advance(y, t, self.duration, h, con, self.P, self.S, self.frc, self.tab, self.ctl, rec_step, br)
+            code, t, h = kn.advance(y, t, self.duration, h, con, self.P, self.S, self.frc, self.tab, self.ctl, self.rec_step, br)
             self.t_now = t
             if code == kn.REACHED_END:
                 break
@@ -355,7 +361,7 @@ class _Run:
                 break
             if out is None:
                 status = "overturned"
-                message = f"The body overturned at t = {t_e:.6f} s."
+                message = _overturned(t_e)
                 break
             st, y = out
             if not (EV_GAP <= k < EV_GAP + NSITE):
@@ -494,7 +500,7 @@ class _Run:
 SAMPLED_SPACING = 0.05
 
 
-def _adaptive_for(exc, duration) -> type[ExplicitRK]:
+def _adaptive_for(breaks, duration) -> type[ExplicitRK]:
     """The adaptive tableau for an excitation: DOP853 where the excitation is smooth.
 
     No step spans a breakpoint of the excitation; a record has one per
@@ -502,11 +508,10 @@ def _adaptive_for(exc, duration) -> type[ExplicitRK]:
     end there whatever their order: Dormand-Prince 5(4), with half the
     stages a step, is then the faster one.
     """
-    breaks = exc.pack(duration).breaks
     return Dopri5 if len(breaks) > 1 and duration / len(breaks) < SAMPLED_SPACING else Dop853
 
 
-def _solver_from(method, rtol, dt, solver, exc, duration) -> ExplicitRK:
+def _solver_from(method, rtol, dt, solver, breaks, duration) -> ExplicitRK:
     if solver is not None:
         if not isinstance(solver, ExplicitRK):
             raise ParameterError("solver", repr(solver), "an ExplicitRK solver such as Dop853(), Dopri5() or RK4()")
@@ -514,7 +519,7 @@ def _solver_from(method, rtol, dt, solver, exc, duration) -> ExplicitRK:
     if method == "adaptive":
         if dt is not None:
             raise ParameterError("dt", dt, "no fixed step with method='adaptive' (use rtol)")
-        cls = _adaptive_for(exc, duration)
+        cls = _adaptive_for(breaks, duration)
         return cls() if rtol is None else cls(rtol=check_positive("rtol", rtol))
     if method == "rk4":
         return RK4() if dt is None else RK4(dt=check_positive("dt", dt))
@@ -562,7 +567,8 @@ def simulate(
     omega0 = check_finite("omega0", omega0)
     check_positive("rocking_angle", rocking_angle)
     check_positive("xtol", xtol)
-    solver = _solver_from(method, rtol, dt, solver, exc, duration)
+    exc_pack = exc.pack(duration)
+    solver = _solver_from(method, rtol, dt, solver, exc_pack.breaks, duration)
     if save_dt is None:
         save_dt = SAVE_DT_ADAPTIVE if solver.adaptive else max(1e-4, solver.dt)
     save_dt = float(save_dt)
@@ -573,7 +579,7 @@ def simulate(
         raise ParameterError("engine", engine, "'compiled' or 'python'")
     elif engine == "compiled" and not compiled:
         raise ParameterError("engine", engine, f"'python' for the impact law {model.impact.spec()!r} (it has no compiled twin)")
-    run = _Run(model, exc, duration, solver, save_dt, rocking_angle, omega_rest, xtol, engine)
+    run = _Run(model, exc, duration, solver, save_dt, rocking_angle, omega_rest, xtol, engine, exc_pack)
     status, message, t_end = run.run(theta0, omega0)
     rows = np.vstack(run.rows) if run.rows else np.zeros((0, kn.ROW_WIDTH))
     series = build_series(rows, model, run.P, run.S, run.exc_pack)

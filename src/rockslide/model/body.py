@@ -193,6 +193,11 @@ class Model:
         return replace(self, **changes)
 
     @property
+    def impact_friction(self) -> tuple[float, float]:
+        """``(mu, mu0)`` of an impact: the no-slide model's contacts never slip, during impacts either."""
+        return (self.mu, self.mu0) if self.slide else (math.inf, math.inf)
+
+    @property
     def bilateral(self) -> bool:
         return self.pivot == "bilateral"
 
