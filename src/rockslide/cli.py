@@ -29,6 +29,19 @@ def _float(name):
     return conv
 
 
+def _whole(name):
+    def conv(text):
+        try:
+            v = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} = {text!r} is not a number") from None
+        if not (math.isfinite(v) and v >= 1 and v == int(v)):
+            raise argparse.ArgumentTypeError(f"{name} = {text!r}: expected a whole number >= 1")
+        return int(v)
+
+    return conv
+
+
 def _setting(text):
     name, sep, value = text.partition("=")
     if not sep or not name:
@@ -69,6 +82,10 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--method", choices=("adaptive", "rk4"), default="adaptive")
     s.add_argument("--dt", type=_float("--dt"), help="rk4 step, s (default 1e-6)")
     s.add_argument("--rtol", type=_float("--rtol"), help="adaptive relative tolerance (default 1e-10, 1e-9 under a sampled record)")
+    gd = s.add_argument_group("guards (a run that reaches one ends failed, keeping what it computed)")
+    gd.add_argument("--max-steps", type=_whole("--max-steps"), help="steps, accepted and rejected (default 2e7)")
+    gd.add_argument("--max-events", type=_whole("--max-events"), help="located events (default 1e6)")
+    gd.add_argument("--max-wall", type=_float("--max-wall"), help="wall time in s (default 600)")
     s.add_argument("--set", dest="settings", action="append", type=_setting, default=[], metavar="NAME=VALUE",
                    help="any model parameter, repeatable")  # fmt: skip
     s.add_argument("--out", help="write the time series to FILE.csv")
@@ -189,7 +206,8 @@ def _simulate(args) -> int:
     series = args.out or args.plot or args.animate
     res = simulate(
         model, excitation, duration, method=args.method, rtol=args.rtol, dt=args.dt, theta0=args.theta0,
-        omega0=args.omega0, save_dt=None if series else -1.0,
+        omega0=args.omega0, save_dt=None if series else -1.0, max_steps=args.max_steps, max_events=args.max_events,
+        max_wall=args.max_wall,
     )  # fmt: skip
     if args.out:
         res.to_csv(args.out)

@@ -30,6 +30,7 @@ from .events import (
 )  # fmt: skip
 from ..contact.impact_kernels import REG_SLIDE, V_PLASTIC
 from . import loop as lp
+from .guards import Guard, fixed_steps
 from .loop import STALL_COUNT, STALL_DT, ZENO_COUNT, ZENO_WINDOW
 from .modes import BELOW_BASE, NONE_CONSISTENT, PEN_TOL, ContactState, Inconsistent, ModeChooser, failure_message
 from .result import Event, Result, build_series
@@ -78,8 +79,12 @@ class _Run:
     reference (and the one for an impact law written in Python).
     """
 
-    def __init__(self, model, exc, duration, solver, save_dt, rocking_angle, omega_rest, xtol, engine="compiled", exc_pack=None):
+    def __init__(
+        self, model, exc, duration, solver, save_dt, rocking_angle, omega_rest, xtol, engine="compiled", exc_pack=None,
+        guard: Guard | None = None,
+    ):  # fmt: skip
         self.engine = engine
+        self.guard = guard if guard is not None else Guard.make(fixed_steps=fixed_steps(duration, solver.dt))
         self.model = model
         self.P, self.S = model.pack(rocking_angle)
         # (a callable excitation is sampled when packed: simulate packs it once)
@@ -98,6 +103,7 @@ class _Run:
             raise ParameterError("save_dt", save_dt, f"0 (every step), a spacing of at least {lo:.3g} s, or < 0 (none)")
         self.solver = solver
         self.ctl = solver.control(exc_step)
+        self.ctl.budget[0] = self.guard.step_budget(0.0)
         self.tab = solver.tableau()
         self.frc = kn.Forcing(self.ekind, self.epar, self.etab, self.breaks, self.i_break)
         self.duration = duration
@@ -264,27 +270,45 @@ class _Run:
         lps = np.zeros(lp.N_LP)
         lps[lp.LP_LAST_SWITCH] = -1.0
         lps[lp.LP_T_NEG_LAMN] = lps[lp.LP_T_STATIC] = math.nan
+        lps[lp.LP_EVENT_BUDGET] = self.guard.event_budget(0.0)
         self.pr = pr = lp.Progress(
             lps, y.copy(), np.zeros((NSITE + 1, ZENO_COUNT)), np.zeros(NSITE + 1, dtype=np.int64), np.zeros(4)
         )
         y = y.copy()
+        stopped = None
         while True:
             code = lp.run_hybrid(y, con, self.P, self.S, self.frc, self.tab, self.ctl, self.rec, self.rec_step, br, settings, self.lg, pr)
             self.t_now = t = float(lps[lp.LP_T])
             self.flush_log()
             if code == lp.PAUSE_ROWS:
                 self.flush()
+            elif code == lp.PAUSE_CHECK:
+                stopped = self.check_guard(lps[lp.LP_EVENTS], t)
+                if stopped:
+                    self.save(t, y, con)  # the state where it stopped
+                    break
+                lps[lp.LP_EVENT_BUDGET] = self.guard.event_budget(lps[lp.LP_EVENTS])
             elif code != lp.PAUSE_LOG:
                 break
         self.y_last = pr.y_last
         tn, ts = lps[lp.LP_T_NEG_LAMN], lps[lp.LP_T_STATIC]
         self.t_first_negative_lam_n = None if math.isnan(tn) else float(tn)
         self.t_static_limit = None if math.isnan(ts) else float(ts)
+        if stopped:
+            return "failed", stopped, t
         if code == lp.END_COMPLETED:
             return "completed", _completed(), t
         if code == lp.END_OVERTURNED:
             return "overturned", _overturned(t), t
         return "failed", self.compiled_failure(pr.fail), t
+
+    def check_guard(self, events, t):
+        """A guard's message if the run has reached one; otherwise the next step budget is set."""
+        steps = self.stats[kn.ST_STEPS] + self.stats[kn.ST_REJECTED]
+        stopped = self.guard.exceeded(steps, events, t)
+        if stopped is None:
+            self.ctl.budget[0] = self.guard.step_budget(steps)
+        return stopped
 
     def compiled_failure(self, fail) -> str:
         kind, t = int(fail[lp.FL_KIND]), float(fail[lp.FL_T])
@@ -323,10 +347,19 @@ class _Run:
         armed = np.zeros(NEV, dtype=np.bool_)  # set by advance from the start of each state
         same_time = 0
         last_switch = -1.0
+        events = 0
+        event_budget = self.guard.event_budget(0.0)
         self.save(t, y, st)
         if self.solver.adaptive:
             h = -h  # advance takes the first step of a state short enough to see the next switch
         while True:
+            if events >= event_budget:
+                stopped = self.check_guard(events, t)
+                if stopped:
+                    self.save(t, y, st)
+                    self.y_last = y
+                    return "failed", stopped, t
+                event_budget = self.guard.event_budget(events)
             self.set_enabled(st)
             con = kn.Contact(st.cs, st.sig, st.feat, self.enabled, armed, self.touch_arm)
             code, t, h = kn.advance(y, t, self.duration, h, con, self.P, self.S, self.frc, self.tab, self.ctl, self.rec_step, br)
@@ -336,12 +369,20 @@ class _Run:
             if code == kn.BUFFER_FULL:
                 self.flush()
                 continue
+            if code == kn.PAUSED:
+                stopped = self.check_guard(events, t)
+                if stopped:
+                    self.save(t, y, st)
+                    self.y_last = y.copy()
+                    return "failed", stopped, t
+                continue
             if code == kn.STEP_FAILED:
                 status = "failed"
                 message = _step_failed(t, st.name)
                 break
             # EVENT: the first root in the bracket and the state there
             k, t_e, y_e = kn.locate_first(br, con, self.P, self.S, self.frc, self.xtol, self.stats)
+            events += 1
             self.y_last = y_e
             t = t_e
             if self.save_dt > 0:
@@ -542,6 +583,9 @@ def simulate(
     omega_rest: float = 1e-6,
     xtol: float = 1e-12,
     engine: str | None = None,
+    max_steps: int | None = None,
+    max_events: int | None = None,
+    max_wall: float | None = None,
 ) -> Result:
     """Simulate the body on its shaking base for ``duration`` seconds.
 
@@ -560,6 +604,10 @@ def simulate(
     the whole hybrid loop compiled; ``"python"`` runs the switches in
     Python (the reference, and the only engine for an impact law written in
     Python, which it selects by default).
+    ``max_steps``, ``max_events``, ``max_wall``: guards that end the run
+    ``failed`` when it takes more steps (accepted and rejected), events or
+    seconds of wall time (defaults in :mod:`rockslide.integrate.guards`,
+    far beyond an ordinary run).
     """
     duration = check_positive("duration", duration)
     exc = as_excitation(excitation)
@@ -569,6 +617,7 @@ def simulate(
     check_positive("xtol", xtol)
     exc_pack = exc.pack(duration)
     solver = _solver_from(method, rtol, dt, solver, exc_pack.breaks, duration)
+    guard = Guard.make(max_steps, max_events, max_wall, fixed_steps(duration, solver.dt))
     if save_dt is None:
         save_dt = SAVE_DT_ADAPTIVE if solver.adaptive else max(1e-4, solver.dt)
     save_dt = float(save_dt)
@@ -579,7 +628,7 @@ def simulate(
         raise ParameterError("engine", engine, "'compiled' or 'python'")
     elif engine == "compiled" and not compiled:
         raise ParameterError("engine", engine, f"'python' for the impact law {model.impact.spec()!r} (it has no compiled twin)")
-    run = _Run(model, exc, duration, solver, save_dt, rocking_angle, omega_rest, xtol, engine, exc_pack)
+    run = _Run(model, exc, duration, solver, save_dt, rocking_angle, omega_rest, xtol, engine, exc_pack, guard)
     status, message, t_end = run.run(theta0, omega0)
     rows = np.vstack(run.rows) if run.rows else np.zeros((0, kn.ROW_WIDTH))
     series = build_series(rows, model, run.P, run.S, run.exc_pack)

@@ -36,6 +36,7 @@ REACHED_END = 0
 EVENT = 1
 BUFFER_FULL = 2
 STEP_FAILED = 3
+PAUSED = 4
 
 # stats slots
 (ST_MAX_THETA, ST_T_MAX_THETA, ST_RESIDUAL, ST_STEPS, ST_REJECTED, ST_PEN, ST_T_PEN, ST_PULL, ST_T_PULL,
@@ -76,7 +77,9 @@ class Tableau(NamedTuple):
 
 
 class Control(NamedTuple):
-    """Step control: adaptive or fixed, tolerances, step bounds, event samples per step."""
+    """Step control: adaptive or fixed, tolerances, step bounds, event samples per step;
+    ``budget[0]``: the steps (accepted and rejected) after which ``advance`` pauses
+    (so that the caller can check its guards: it goes on where it paused)."""
 
     adaptive: bool
     rtol: float
@@ -85,6 +88,7 @@ class Control(NamedTuple):
     h_min: float
     n_sub: int
     error_order: float
+    budget: np.ndarray
 
 
 class Forcing(NamedTuple):
@@ -499,6 +503,7 @@ def advance(y, t, t_end, h, con, P, S, frc, tab, ctl, rec, br):
     ``rec.save_dt`` (``save_dt < 0``: none).  ``h < 0`` asks for the first
     step after a switch: at most ``-h``, and short enough to see the next
     switch (see the code).  Returns ``(code, t, h)``;
+    ``code == PAUSED``: the step budget ``ctl.budget[0]`` is spent (call again to go on);
     with ``code == EVENT`` the step in ``br`` holds a crossing between its
     samples ``br.tsub[BR_TA]`` and ``br.tsub[BR_TB]``.  ``y`` is updated and
     ``con.armed`` set: an event is armed where its value at the start is
@@ -560,6 +565,8 @@ def advance(y, t, t_end, h, con, P, S, frc, tab, ctl, rec, br):
     while True:
         if t >= t_end:
             return REACHED_END, t, h
+        if stats[ST_STEPS] + stats[ST_REJECTED] >= ctl.budget[0]:
+            return PAUSED, t, h
         h = min(h, ctl.max_step)
         if ctl.adaptive and rec.save_dt > 0.0:
             # a step (stretched onto an end at most) spans no more save times than the buffer holds

@@ -42,14 +42,16 @@ STALL_COUNT = 200
 ZENO_WINDOW = 1e-6
 ZENO_COUNT = 20
 
-# what run_hybrid returns: the run ended (completed, overturned, failed) or paused on a full buffer
-END_COMPLETED, END_OVERTURNED, END_FAILED, PAUSE_ROWS, PAUSE_LOG = range(5)
+# what run_hybrid returns: the run ended (completed, overturned, failed), paused on a full
+# buffer, or paused on a spent budget of steps (``ctl.budget``) or events (``LP_EVENT_BUDGET``)
+END_COMPLETED, END_OVERTURNED, END_FAILED, PAUSE_ROWS, PAUSE_LOG, PAUSE_CHECK = range(6)
 # why a run failed (Progress.fail[FL_KIND]), with the time, a site and a value
 FAIL_STEP, FAIL_STALL, FAIL_BELOW_BASE, FAIL_NONE_CONSISTENT, FAIL_IMPACTS = range(1, 6)
 FL_KIND, FL_T, FL_SITE, FL_VALUE = range(4)
 # Progress.lp slots
-LP_T, LP_H, LP_SAME, LP_LAST_SWITCH, LP_T_NEG_LAMN, LP_T_STATIC, LP_PULLED, LP_STARTED = range(8)
-N_LP = 8
+(LP_T, LP_H, LP_SAME, LP_LAST_SWITCH, LP_T_NEG_LAMN, LP_T_STATIC, LP_PULLED, LP_STARTED, LP_EVENTS,
+ LP_EVENT_BUDGET) = range(10)  # fmt: skip
+N_LP = 10
 
 # the event log: kinds, and the columns of a row
 KINDS = (
@@ -322,7 +324,8 @@ def run_hybrid(y, con, P, S, frc, tab, ctl, rec, rec_step, br, st, lg, pr):
 
     ``rec_step``: the recorder ``advance`` writes to, the same rows as
     ``rec`` less ``ROWS_RESERVED``.  Returns ``END_*`` or ``PAUSE_*``;
-    after a pause, empty the buffer and call again with the same arguments.
+    after a pause, empty the buffer (or check the guards and raise the
+    budgets) and call again with the same arguments.
     """
     lp = pr.lp
     t = lp[LP_T]
@@ -339,6 +342,11 @@ def run_hybrid(y, con, P, S, frc, tab, ctl, rec, rec_step, br, st, lg, pr):
             lp[LP_T] = t
             lp[LP_H] = h
             return PAUSE_LOG
+        if lp[LP_EVENTS] >= lp[LP_EVENT_BUDGET]:
+            _copy(y, pr.y_last)
+            lp[LP_T] = t
+            lp[LP_H] = h
+            return PAUSE_CHECK
         _set_enabled(con, P, lp[LP_PULLED] > 0.5)
         code, t, h = kn.advance(y, t, st.duration, h, con, P, S, frc, tab, ctl, rec_step, br)
         lp[LP_T] = t
@@ -348,12 +356,16 @@ def run_hybrid(y, con, P, S, frc, tab, ctl, rec, rec_step, br, st, lg, pr):
             return END_COMPLETED
         if code == kn.BUFFER_FULL:
             return PAUSE_ROWS
+        if code == kn.PAUSED:
+            _copy(y, pr.y_last)
+            return PAUSE_CHECK
         if code == kn.STEP_FAILED:
             _copy(y, pr.y_last)
             mode, _ = mode_of(con.cs)
             _fail(pr, FAIL_STEP, t, -1, mode)
             return END_FAILED
         k, t_e, y_e = kn.locate_first(br, con, P, S, frc, st.xtol, rec.stats)
+        lp[LP_EVENTS] += 1.0
         _copy(y_e, pr.y_last)
         t = t_e
         lp[LP_T] = t

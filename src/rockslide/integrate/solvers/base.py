@@ -61,7 +61,7 @@ class ExplicitRK:
         max_step = min(self.max_step, excitation_step) if self.adaptive else math.inf
         return Control(
             bool(self.adaptive), float(self.rtol), float(self.atol), float(max_step), H_MIN, int(self.n_sub),
-            float(self.error_order),
+            float(self.error_order), np.array([math.inf]),
         )  # fmt: skip
 
     def check_tolerances(self) -> None:
