@@ -8,7 +8,11 @@ import math
 import os
 import sys
 
-from .errors import ParameterError
+from .errors import ParameterError, SweepError
+
+#: exit status: a sweep that could not go on (workers or scheduler lost); stopped with Ctrl-C
+EXIT_SWEEP = 4
+EXIT_INTERRUPTED = 130
 
 
 class _Parser(argparse.ArgumentParser):
@@ -176,6 +180,8 @@ def _levels(name):
 
 def _sweep_options(p):
     p.add_argument("--scheduler", help="tcp://HOST:PORT of a Dask scheduler (default: local processes)")
+    p.add_argument("--timeout", type=_float("--timeout"),
+                   help="s a Dask sweep waits with no worker or no answer from its scheduler (default 60)")  # fmt: skip
     p.add_argument("--workers", type=int, help="local worker processes (default: all cores)")
     p.add_argument("--overwrite", action="store_true", help="replace results written with other inputs")
     p.add_argument("--quiet", action="store_true", help="no progress output")
@@ -288,6 +294,28 @@ def _overrides(args) -> dict:
     return overrides
 
 
+def _scheduler(args):
+    """The ``--scheduler`` as given, or a Dask executor with the ``--timeout``."""
+    if args.timeout is not None and not args.timeout > 0:
+        raise ParameterError("--timeout", args.timeout, "a time in seconds > 0")
+    if args.scheduler in (None, "local", "serial"):
+        if args.timeout is not None:
+            raise ParameterError("--timeout", args.timeout, "only with a Dask --scheduler")
+        return args.scheduler
+    import logging
+
+    from .sweep import make_executor
+
+    import distributed  # noqa: F401  (its loggers exist once it is imported)
+
+    # the sweep reports a lost cluster in one line; Dask's own log would add tracebacks
+    for name in [n for n in logging.root.manager.loggerDict if n == "distributed" or n.startswith("distributed.")]:
+        logging.getLogger(name).setLevel(logging.CRITICAL + 1)
+    if getattr(args, "executor", None) is None:
+        args.executor = make_executor(args.scheduler, args.workers, timeout=args.timeout)
+    return args.executor
+
+
 def _check_workers(args):
     if args.workers is not None and args.workers < 1:
         raise ParameterError("--workers", args.workers, "a whole number >= 1")
@@ -327,7 +355,7 @@ def _map(args) -> int:
         method=args.method,
     )  # fmt: skip
     progress = make_progress(quiet=args.quiet or args.json, stream=sys.stderr if args.json else sys.stdout)
-    result = run_map(spec, args.out, args.scheduler, args.workers, args.overwrite, progress, label="map")
+    result = run_map(spec, args.out, _scheduler(args), args.workers, args.overwrite, progress, label="map")
     if args.plot:
         from .plot import plot_map
 
@@ -375,7 +403,7 @@ def _fragility(args) -> int:
     progress = make_progress(quiet=args.quiet or args.json, stream=sys.stderr if args.json else sys.stdout)
     fit, runs = run_fragility(
         args.preset, args.records, levels, measure, slide=args.model == "slide", overrides=_overrides(args),
-        duration=args.duration, units=args.units, outcome=args.outcome, out=args.out, scheduler=args.scheduler,
+        duration=args.duration, units=args.units, outcome=args.outcome, out=args.out, scheduler=_scheduler(args),
         workers=args.workers, overwrite=args.overwrite, progress=progress,
     )  # fmt: skip
     if args.plot:
@@ -415,7 +443,7 @@ def _spectrum(args) -> int:
 
     make_preset(args.preset, slide=args.model == "slide", **overrides)  # bad parameters fail before any run
     progress = make_progress(quiet=args.quiet or args.json, stream=sys.stderr if args.json else sys.stdout)
-    result = spectrum(spec, args.out, args.scheduler, args.workers, args.overwrite, progress)
+    result = spectrum(spec, args.out, _scheduler(args), args.workers, args.overwrite, progress)
     if args.plot:
         from .plot import plot_spectrum
 
@@ -436,7 +464,7 @@ def _reproduce(args) -> int:
     from .study import reproduce
 
     _check_workers(args)
-    out = reproduce(args.out, args.quick, args.scheduler, args.workers, args.overwrite, args.quiet)
+    out = reproduce(args.out, args.quick, _scheduler(args), args.workers, args.overwrite, args.quiet)
     if not args.quiet:
         from rich.console import Console
 
@@ -473,6 +501,16 @@ def main(argv=None) -> int:
     except OSError as exc:
         print(f"rockslide: error: {exc}", file=sys.stderr)
         return 2
+    except SweepError as exc:
+        print(f"rockslide: error: {exc}", file=sys.stderr)
+        return EXIT_SWEEP
+    except KeyboardInterrupt:
+        kept = "; the finished runs are kept in --out (the same command resumes)" if getattr(args, "out", None) else ""
+        print(f"rockslide: stopped (Ctrl-C){kept}", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    finally:
+        if getattr(args, "executor", None) is not None:
+            args.executor.close()
     return 2
 
 

@@ -15,6 +15,13 @@ class ParameterError(ValueError):
         super().__init__(f"{name} = {value!r} is not allowed: expected {allowed}")
 
 
+class SweepError(RuntimeError):
+    """A sweep cannot go on (its workers are lost, its scheduler does not answer).
+
+    The rows finished so far are kept in the store; the same command resumes.
+    """
+
+
 def _number(name, value):
     try:
         v = float(value)

@@ -37,11 +37,14 @@ def run_stored(
     that identify a run in the store.
     """
     progress = progress or make_progress(quiet=True)
+    # an executor passed in belongs to the caller (it may serve several sweeps): it is not closed here
+    own = not hasattr(scheduler, "map_unordered")
     executor = make_executor(scheduler, workers)
     try:
         store = RunStore(out, inputs, overwrite=overwrite, key_fields=key_fields) if out is not None else None
     except Exception:
-        executor.close()
+        if own:
+            executor.close()
         raise
     cache = {row_key(r): r for r in store.load()} if store else {}
 
@@ -52,11 +55,19 @@ def run_stored(
 
     executor.start()
     progress.start(label)
+    outcome = "failed"
     try:
-        return run(executor, cache, on_result, progress.add_total)
+        result = run(executor, cache, on_result, progress.add_total)
+        outcome = "done"
+        return result
+    except KeyboardInterrupt:
+        outcome = "stopped"
+        raise
     finally:
-        progress.stop()
-        executor.close()
+        # a sweep that did not finish ends its runs in progress at once (they may be long)
+        if own or outcome != "done":
+            executor.close(abort=outcome != "done")
+        progress.stop(outcome)
         if store is not None:
             store.close()
 

@@ -16,7 +16,7 @@ class NullProgress:
     def advance(self, n=1):
         pass
 
-    def stop(self):
+    def stop(self, outcome="done"):
         pass
 
 
@@ -41,14 +41,15 @@ class PlainProgress:
             self.last = now
             self._line(now)
 
-    def _line(self, now, final=False):
+    def _line(self, now, outcome=None):
         rate = self.done / max(now - self.t0, 1e-9)
         left = (self.total - self.done) / rate if rate > 0 else float("nan")
-        tail = f"done in {now - self.t0:.1f} s" if final else f"{left:.0f} s left"
+        tail = f"{outcome} after {now - self.t0:.1f} s" if outcome else f"{left:.0f} s left"
         print(f"{self.label}: {self.done}/{self.total} runs, {rate:.1f} runs/s, {tail}", file=self.stream, flush=True)
 
-    def stop(self):
-        self._line(time.monotonic(), final=True)
+    def stop(self, outcome="done"):
+        """The last line: ``done``, or ``stopped``/``failed`` for a sweep that did not finish."""
+        self._line(time.monotonic(), outcome)
 
 
 class RichProgress:
@@ -77,7 +78,10 @@ class RichProgress:
     def advance(self, n=1):
         self.progress.advance(self.task, n)
 
-    def stop(self):
+    def stop(self, outcome="done"):
+        if outcome != "done":
+            t = self.progress.tasks[0]
+            self.progress.update(self.task, description=f"{t.description} ({outcome})")
         self.progress.stop()
 
 

@@ -3,18 +3,31 @@
 An executor has one method, ``map_unordered(fn, tasks)``, yielding
 ``fn(task)`` for every task as the runs complete (in any order).  Runs are
 deterministic, so every executor gives the same rows.
+
+Faults: a local worker process that dies is replaced and its runs are run
+again (up to ``MAX_POOL_LOSSES`` losses in a sweep); the workers end with
+the process that started them (killed, or stopped with Ctrl-C: ``close(abort=True)``
+ends runs in progress).  A Dask cluster with no worker for
+``NO_WORKER_TIMEOUT`` seconds, or a scheduler that stops answering, ends
+the sweep with a :class:`~rockslide.errors.SweepError`; the rows finished
+so far are kept by the caller's store.
 """
 
 from __future__ import annotations
 
+import ctypes
 import multiprocessing as mp
 import os
 import re
+import signal
 import sys
 import threading
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+import time
+from collections import deque
+from concurrent.futures import FIRST_COMPLETED, CancelledError, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 
-from ..errors import ParameterError
+from ..errors import ParameterError, SweepError
 
 
 #: runs per task sent to a worker at most: enough to make the cost of sending
@@ -47,8 +60,16 @@ class SerialExecutor:
         for task in tasks:
             yield fn(task)
 
-    def close(self):
+    def close(self, abort: bool = False):
         pass
+
+
+#: worker processes lost (died) in one sweep before it gives up
+MAX_POOL_LOSSES = 5
+#: seconds a Dask sweep waits with no worker in the cluster, or with no answer from its scheduler
+NO_WORKER_TIMEOUT = 60.0
+#: seconds between checks of a worker's parent and of a Dask cluster
+WATCH_EVERY = 0.5
 
 
 def _warm():
@@ -56,6 +77,36 @@ def _warm():
     from .grid import run_point
 
     run_point(("housner-block", True, {}, 1.0, 1.0, 0.05, "adaptive", None, None, "warm"))
+
+
+def _end_with_parent():
+    """End this worker when the process that started it ends (killed or not).
+
+    Linux: the kernel sends SIGKILL when the parent dies (``PR_SET_PDEATHSIG``).
+    Everywhere: a thread checks the parent every ``WATCH_EVERY`` s (it runs
+    between a worker's runs, and each run's guards bound those).
+    """
+    if sys.platform.startswith("linux"):
+        try:
+            ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGKILL), 0, 0, 0)  # PR_SET_PDEATHSIG = 1
+        except (OSError, AttributeError):
+            pass
+
+    def watch():
+        while os.getppid() == parent:
+            time.sleep(WATCH_EVERY)
+        os._exit(1)
+
+    parent = os.getppid()  # this process, or the fork server that started the worker
+    threading.Thread(target=watch, daemon=True, name="rockslide-parent-watch").start()
+
+
+def _worker_init(warm: bool):
+    # a Ctrl-C reaches the whole process group: the parent handles it and ends the workers
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _end_with_parent()
+    if warm:
+        _warm()
 
 
 class LocalExecutor:
@@ -80,34 +131,58 @@ class LocalExecutor:
                 method = "spawn"
             if method == "fork":
                 _warm()  # compiled once here, inherited by every worker
-            init = None if method == "fork" else _warm
-            self._pool = ProcessPoolExecutor(self.workers, mp_context=mp.get_context(method), initializer=init)
+            self._pool = ProcessPoolExecutor(
+                self.workers, mp_context=mp.get_context(method), initializer=_worker_init, initargs=(method != "fork",)
+            )
         return self._pool
 
     def map_unordered(self, fn, tasks):
         tasks = list(tasks)
         if not tasks:
             return
-        pool = self.start()
-        pending = set()
-        it = iter(batches(tasks, self.workers))
-        # keep a bounded number in flight so that results stream back steadily
-        for chunk in it:
-            pending.add(pool.submit(run_batch, fn, chunk))
-            if len(pending) >= 4 * self.workers:
-                break
-        while pending:
-            done, pending = wait(pending, return_when=FIRST_COMPLETED)
-            for fut in done:
-                yield from fut.result()
-                nxt = next(it, None)
-                if nxt is not None:
-                    pending.add(pool.submit(run_batch, fn, nxt))
+        chunks = batches(tasks, self.workers)
+        queue = deque(range(len(chunks)))
+        losses = 0
+        while queue:
+            pool = self.start()
+            pending = {}
+            broken = False
+            # keep a bounded number in flight so that results stream back steadily
+            while (queue and not broken) or pending:
+                while queue and not broken and len(pending) < 4 * self.workers:
+                    i = queue.popleft()
+                    pending[pool.submit(run_batch, fn, chunks[i])] = i
+                done, _ = wait(pending, return_when=FIRST_COMPLETED)
+                for fut in done:
+                    i = pending.pop(fut)
+                    try:
+                        rows = fut.result()
+                    except BrokenProcessPool:
+                        # a worker died: every chunk in flight is lost with the pool; run them again
+                        broken = True
+                        queue.appendleft(i)
+                        continue
+                    yield from rows
+            if broken:
+                losses += 1
+                self.close(abort=True)
+                if losses >= MAX_POOL_LOSSES:
+                    raise SweepError(
+                        f"worker processes died {losses} times in this sweep (out of memory, or killed?); "
+                        f"{sum(len(chunks[i]) for i in queue)} runs were not run; run the same command again to resume"
+                    )
 
-    def close(self):
+    def close(self, abort: bool = False):
+        """Stop the workers; ``abort``: end runs in progress at once (on Ctrl-C or an error)."""
         if self._pool is not None:
-            self._pool.shutdown(wait=True, cancel_futures=True)
-            self._pool = None
+            pool, self._pool = self._pool, None
+            if abort:
+                for proc in list(getattr(pool, "_processes", {}).values()):
+                    try:
+                        proc.kill()
+                    except (OSError, AttributeError):
+                        pass
+            pool.shutdown(wait=not abort, cancel_futures=True)
 
 
 class DaskExecutor:
@@ -115,48 +190,113 @@ class DaskExecutor:
 
     name = "dask"
 
-    def __init__(self, scheduler):
+    def __init__(self, scheduler, timeout: float = NO_WORKER_TIMEOUT):
         from distributed import Client
+
+        if isinstance(timeout, bool) or not isinstance(timeout, (int, float)) or not timeout > 0:
+            raise ParameterError("timeout", timeout, "a time in seconds > 0")
+        self.timeout = float(timeout)
 
         if isinstance(scheduler, Client):
             self.client, self._own = scheduler, False
         elif isinstance(scheduler, str) and re.fullmatch(r"(tcp|tls)://[^\s/:]+:\d{1,5}", scheduler.strip()):
-            try:
-                self.client, self._own = Client(scheduler.strip(), timeout="10s"), True
-            except (OSError, TimeoutError, ValueError) as exc:
-                raise ParameterError("scheduler", scheduler, f"the address of a running Dask scheduler ({type(exc).__name__})") from None
+            self.client, self._own = self._connect(Client, scheduler.strip()), True
         else:
             raise ParameterError("scheduler", scheduler, "a dask.distributed.Client or an address like tcp://HOST:PORT")
+
+    def _connect(self, Client, address):
+        """A client of the scheduler at ``address``, or an error naming it within the timeout.
+
+        The connection is made in a thread: a server that accepts it but never
+        speaks Dask's protocol would otherwise hold the caller for ever.
+        """
+        wait_s = min(self.timeout, 30.0)
+        box: dict = {}
+
+        def connect():
+            try:
+                box["client"] = Client(address, timeout=f"{wait_s:g}s")
+            except Exception as exc:  # any failure to connect is reported below, by name
+                box["error"] = exc
+
+        thread = threading.Thread(target=connect, daemon=True, name="rockslide-dask-connect")
+        thread.start()
+        thread.join(wait_s + 5.0)
+        if "client" in box:
+            return box["client"]
+        why = type(box["error"]).__name__ if "error" in box else f"no answer within {wait_s + 5.0:g} s"
+        raise ParameterError("scheduler", address, f"the address of a running Dask scheduler ({why})")
 
     def start(self):
         pass
 
+    def _threads(self) -> int | None:
+        """Worker threads in the cluster now; ``None`` if the scheduler does not answer."""
+        try:
+            return sum(self.client.nthreads().values()) if self.client.status == "running" else None
+        except (OSError, TimeoutError, RuntimeError):
+            return None
+
     def map_unordered(self, fn, tasks):
-        from distributed import as_completed
+        from distributed import wait as dask_wait
 
         tasks = list(tasks)
         if not tasks:
             return
         # the threads of all workers run tasks at once: about eight chunks for each
-        slots = max(1, sum(self.client.nthreads().values()))
+        slots = max(1, self._threads() or 1)
         chunks = batches(tasks, slots)
-        futures = self.client.map(run_batch, [fn] * len(chunks), chunks, pure=False)
-        for fut in as_completed(futures):
-            yield from fut.result()
-            fut.release()
+        pending = set(self.client.map(run_batch, [fn] * len(chunks), chunks, pure=False))
+        since = time.monotonic()  # the last time a chunk finished or a worker was seen
+        try:
+            while pending:
+                results = []
+                try:
+                    done, pending = dask_wait(pending, timeout=4 * WATCH_EVERY, return_when="FIRST_COMPLETED")
+                    for fut in done:
+                        try:
+                            results.append((fut, fut.result(timeout=4 * WATCH_EVERY)))
+                        except TimeoutError:
+                            # its result was on a worker that is lost: Dask computes it again
+                            pending.add(fut)
+                except TimeoutError:
+                    pass
+                except CancelledError:
+                    # the client lost its scheduler: Dask cancels every future
+                    raise SweepError(
+                        "the Dask scheduler was lost; the finished runs are kept; run the same command again to resume"
+                    ) from None
+                for fut, rows in results:
+                    yield from rows
+                    fut.release()
+                now = time.monotonic()
+                if results or self._threads():
+                    since = now
+                elif now - since > self.timeout:
+                    what = "its scheduler did not answer" if self.client.status != "running" else "it had no worker"
+                    raise SweepError(
+                        f"the Dask cluster could not run the sweep: {what} for {self.timeout:g} s; "
+                        f"{sum(len(c) for c in chunks)} runs in all, those finished are kept; run the same command again to resume"
+                    )
+        finally:
+            for fut in pending:
+                fut.release()
 
-    def close(self):
+    def close(self, abort: bool = False):
         if self._own:
-            self.client.close()
+            self.client.close(timeout=5 if abort else None)
 
 
-def make_executor(scheduler=None, workers: int | None = None):
-    """``None``/``"local"``: local processes; ``"serial"``; a Dask Client or address."""
+def make_executor(scheduler=None, workers: int | None = None, timeout: float | None = None):
+    """``None``/``"local"``: local processes; ``"serial"``; a Dask Client or address (``timeout``:
+    seconds to wait with no worker or no answer, default ``NO_WORKER_TIMEOUT``); an executor as it is."""
+    if hasattr(scheduler, "map_unordered"):
+        return scheduler
     if scheduler is None or scheduler == "local":
         return LocalExecutor(workers)
     if scheduler == "serial":
         return SerialExecutor()
-    return DaskExecutor(scheduler)
+    return DaskExecutor(scheduler, NO_WORKER_TIMEOUT if timeout is None else timeout)
 
 
 def run_missing(tasks, task_key, fn, executor, cache=None, on_result=None, add_total=None) -> list:
