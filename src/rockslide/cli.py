@@ -57,7 +57,10 @@ def _setting(text):
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from ._version import __version__
+
     p = _Parser(prog="rockslide", description="Rocking, sliding and overturning of a rigid body on a shaking base.")
+    p.add_argument("--version", action="version", version=f"rockslide {__version__}")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
     s = sub.add_parser("simulate", help="one run under a sine, a pulse or a recorded ground motion")
     s.add_argument("--preset", default="nozaki2009", help="nozaki2009 (default), housner-block or rounded-block")
@@ -178,6 +181,22 @@ def _levels(name):
     return conv
 
 
+#: sweeps of more runs than this need --yes (a typing slip in a step can ask for millions)
+GRID_LIMIT = 100_000
+#: seconds one map run takes on one core, for the estimate shown with the limit
+RUN_SECONDS = 0.006
+
+
+def _check_size(args, n_runs: int) -> None:
+    """Refuse a sweep above ``GRID_LIMIT`` runs unless ``--yes``, with its count and estimated time."""
+    if n_runs > GRID_LIMIT and not args.yes:
+        cores = args.workers or os.cpu_count() or 1
+        hours = n_runs * RUN_SECONDS / cores / 3600.0
+        raise ParameterError(
+            "grid", f"{n_runs:,} runs", f"at most {GRID_LIMIT:,} runs without --yes (this one: about {hours:.3g} h on {cores} cores)"
+        )
+
+
 def _sweep_options(p):
     p.add_argument("--scheduler", help="tcp://HOST:PORT of a Dask scheduler (default: local processes)")
     p.add_argument("--timeout", type=_float("--timeout"),
@@ -185,6 +204,7 @@ def _sweep_options(p):
     p.add_argument("--workers", type=int, help="local worker processes (default: all cores)")
     p.add_argument("--overwrite", action="store_true", help="replace results written with other inputs")
     p.add_argument("--quiet", action="store_true", help="no progress output")
+    p.add_argument("--yes", action="store_true", help=f"run a sweep of more than {GRID_LIMIT:,} runs")
 
 
 def _simulate(args) -> int:
@@ -228,10 +248,25 @@ def _simulate(args) -> int:
             raise ParameterError("--animate", args.animate, str(exc)) from None
     summ = res.summary()
     if args.json:
-        print(json.dumps(summ))
+        print(_json(summ))
     else:
         _print_summary(args, summ, what, duration)
     return 0 if res.success else 1
+
+
+def _json(obj) -> str:
+    """Strict JSON: a non-finite number (an undefined value) is written as null."""
+
+    def clean(v):
+        if isinstance(v, float) and not math.isfinite(v):
+            return None
+        if isinstance(v, dict):
+            return {k: clean(x) for k, x in v.items()}
+        if isinstance(v, (list, tuple)):
+            return [clean(x) for x in v]
+        return v
+
+    return json.dumps(clean(obj), allow_nan=False)
 
 
 def _excitation(args):
@@ -349,6 +384,11 @@ def _map(args) -> int:
     for name in ("fmin", "amin"):
         if not getattr(args, name) > 0:
             raise ParameterError(f"--{name}", getattr(args, name), "a number > 0 (frequencies and amplitudes of a map are positive)")
+    if args.fstep > 0 and args.astep > 0 and args.fmax >= args.fmin and args.amax >= args.amin:
+        # counted before the axes exist: a huge grid is refused before it takes the memory
+        n_f = math.floor((args.fmax - args.fmin) / args.fstep + 1e-9) + 1
+        n_a = math.floor((args.amax - args.amin) / args.astep + 1e-9) + 1
+        _check_size(args, n_f * n_a)
     spec = SweepSpec(
         args.preset, args.model == "slide", _overrides(args), axis(args.fmin, args.fmax, args.fstep, "--fmin/--fmax/--fstep"),
         axis(args.amin, args.amax, args.astep, "--amin/--amax/--astep"), tol=args.tol, duration=args.duration,
@@ -361,7 +401,7 @@ def _map(args) -> int:
 
         plot_map(result, args.plot)
     if args.json:
-        print(json.dumps(result.to_json()))
+        print(_json(result.to_json()))
     elif not args.quiet:
         from rich.console import Console
         from rich.table import Table
@@ -411,7 +451,7 @@ def _fragility(args) -> int:
 
         plot_fragility(fit, args.plot, title=f"{args.preset} ({args.model}): P({args.outcome})")
     if args.json:
-        print(json.dumps(fit.as_dict()))
+        print(_json(fit.as_dict()))
     elif not args.quiet:
         from rich.console import Console
         from rich.table import Table
@@ -449,7 +489,7 @@ def _spectrum(args) -> int:
 
         plot_spectrum(result, args.plot)
     if args.json:
-        print(json.dumps(result.to_json()))
+        print(_json(result.to_json()))
     elif not args.quiet:
         from rich.console import Console
 

@@ -367,6 +367,10 @@ def _cumtrapz(a, t):
     return out
 
 
+#: samples of a Callable over a run at most (each a breakpoint of the steps; 1.2 GB of table)
+MAX_SAMPLES = 50_000_000
+
+
 @dataclass(frozen=True)
 class Callable(Excitation):
     """Any function ``func(t) -> a_X`` or ``-> (a_X, a_Y)`` of time.
@@ -402,6 +406,11 @@ class Callable(Excitation):
         return np.array(ax), np.array(ay)
 
     def pack(self, duration):
+        if duration / self.dt > MAX_SAMPLES:
+            raise ParameterError(
+                "dt", self.dt, f"a sampling step giving at most {MAX_SAMPLES:,} samples over {duration:g} s "
+                f"(at least {duration / MAX_SAMPLES:.3g} s)",
+            )  # fmt: skip
         n = max(2, int(math.ceil(duration / self.dt)) + 2)
         t = self.dt * np.arange(n)
         ax, ay = self._sample(t)

@@ -25,6 +25,8 @@ CHECK_EVENTS = 2_000
 MAX_STEPS = 20_000_000
 MAX_EVENTS = 1_000_000
 MAX_WALL = 600.0
+#: the default guard of a fixed-step run covers twice its steps up to this many (some 20 min of rk4)
+MAX_FIXED_STEPS = 1_000_000_000
 
 
 def _whole(name, value, default):
@@ -40,7 +42,8 @@ class Guard:
     """The guards of one run and its clock (started when the guard is made).
 
     ``max_steps``: steps, accepted and rejected (default ``MAX_STEPS``, or
-    twice the fixed steps of the run where that is more); ``max_events``:
+    twice the fixed steps of the run where that is more, up to
+    ``MAX_FIXED_STEPS``); ``max_events``:
     located events (``MAX_EVENTS``); ``max_wall``: seconds of wall time
     (``MAX_WALL``).
     """
@@ -52,7 +55,7 @@ class Guard:
 
     @classmethod
     def make(cls, max_steps=None, max_events=None, max_wall=None, fixed_steps: float = 0.0) -> Guard:
-        steps = _whole("max_steps", max_steps, max(MAX_STEPS, int(min(2.0 * fixed_steps, 1e15))))
+        steps = _whole("max_steps", max_steps, max(MAX_STEPS, int(min(2.0 * fixed_steps, MAX_FIXED_STEPS))))
         events = _whole("max_events", max_events, MAX_EVENTS)
         if max_wall is None:
             wall = MAX_WALL

@@ -618,6 +618,13 @@ def simulate(
     exc_pack = exc.pack(duration)
     solver = _solver_from(method, rtol, dt, solver, exc_pack.breaks, duration)
     guard = Guard.make(max_steps, max_events, max_wall, fixed_steps(duration, solver.dt))
+    n_fixed = fixed_steps(duration, solver.dt)
+    if n_fixed > guard.max_steps:
+        # refused at once rather than stopped by the guard after hours
+        raise ParameterError(
+            "dt", solver.dt, f"a step that covers {duration:g} s in at most max_steps = {guard.max_steps:,} steps "
+            f"(this one takes {n_fixed:.3g}; pass a larger max_steps to run it)",
+        )  # fmt: skip
     if save_dt is None:
         save_dt = SAVE_DT_ADAPTIVE if solver.adaptive else max(1e-4, solver.dt)
     save_dt = float(save_dt)

@@ -74,7 +74,10 @@ def _convert(key: str, value, action: argparse.Action, base: Path):
     if action.type is not None:  # a number option
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ParameterError(key, value, "a number")
-        return action.type(str(value))
+        try:
+            return action.type(str(value))
+        except (argparse.ArgumentTypeError, ValueError) as exc:
+            raise ParameterError(key, value, f"a valid value ({exc})") from None
     if not isinstance(value, str):
         raise ParameterError(key, value, "a string")
     return str(base / value) if dest in PATH_KEYS else value
