@@ -174,7 +174,7 @@ def test_killed_sweep_resumes_with_every_point_once(tmp_path):
 def test_progress_lines_when_not_a_terminal(tmp_path):
     proc = subprocess.run(_cli_map(tmp_path / "p.parquet")[:-2] + ["--fmax", "0.6"], capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0
-    assert "runs/s" in proc.stdout and "done in" in proc.stdout
+    assert "runs/s" in proc.stdout and "done after" in proc.stdout
     quiet = subprocess.run(_cli_map(tmp_path / "q.parquet", "--quiet", "--fmax", "0.6"), capture_output=True, text=True, timeout=600)
     assert quiet.returncode == 0 and quiet.stdout == ""
 

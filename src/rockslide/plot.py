@@ -101,6 +101,20 @@ def _limits(mp, which):
     return np.array(f), np.array(a, dtype=float)
 
 
+def _bands(ax, mp, color, label_suffix=""):
+    """The mixed bands: per frequency, a bar from the lowest to the highest change of class."""
+    for which, lw, offset in (("rocking", 5.0, -0.006), ("overturning", 2.5, 0.006)):
+        f, lo, hi = [], [], []
+        for t in mp.thresholds:
+            band = t.get(f"{which}_band")
+            if band is not None:
+                f.append(t["frequency"] + offset)
+                lo.append(band[0])
+                hi.append(band[1])
+        if f:
+            ax.vlines(f, lo, hi, color=color, lw=lw, alpha=0.45, label=f"mixed band, {which}{label_suffix}")
+
+
 def _edges(x):
     """Cell edges around grid values (half-way between neighbours)."""
     if x.size == 1:
@@ -140,6 +154,7 @@ def plot_map(mp, path=None, title=None):
     for which, ls in (("rocking", "-"), ("overturning", ":")):
         f, a = _limits(mp, which)
         ax.plot(f, a, ls=ls, color="k", lw=2, marker="o", ms=3, label=f"{which} limit")
+    _bands(ax, mp, "k")
     ax.set_xlabel("excitation frequency f [Hz]")
     ax.set_ylabel("acceleration amplitude A [m/s$^2$]")
     ax.legend(handles=ax.get_lines() + patches, loc="upper left", fontsize=8)
@@ -154,7 +169,8 @@ def fig4(map_noslide, map_slide, stem, title="Fig. 4: limit of rocking and overt
     """Rocking (solid) and overturning (dotted) limits, without and with slide.
 
     Each panel shows its model's classification map behind both models'
-    limits; 1200 x 520 px.
+    limits, and its model's mixed bands (where the class changes more than
+    once along the amplitude) as bars; 1200 x 520 px.
     """
     plt = _plt()
     fig, axes = plt.subplots(1, 2, figsize=(12, 5.2), sharey=True, constrained_layout=True)
@@ -169,11 +185,13 @@ def fig4(map_noslide, map_slide, stem, title="Fig. 4: limit of rocking and overt
                 f, a = _limits(m2, which)
                 ax.plot(f, a, ls=ls, color=colors[m2.spec.slide], lw=2.2 if own else 1.0, alpha=1.0 if own else 0.6,
                         label=f"{which}, {lab}")  # fmt: skip
+        _bands(ax, mp, colors[mp.spec.slide], f", {'with' if mp.spec.slide else 'without'} slide")
         ax.set_title(name)
         ax.set_xlabel("excitation frequency f [Hz]")
         ax.grid(alpha=0.3)
     axes[0].set_ylabel("acceleration amplitude A [m/s$^2$]")
-    fig.legend(handles=axes[1].get_lines() + patches, loc="outside lower center", ncol=7, fontsize=8)
+    bands = [c for ax in axes for c in ax.collections if c.get_label().startswith("mixed band")]
+    fig.legend(handles=axes[1].get_lines() + bands + patches, loc="outside lower center", ncol=6, fontsize=8)
     fig.suptitle(title)
     return _save(fig, stem)
 

@@ -167,14 +167,37 @@ def paper_checks(runs, maps, tol):
     return lines
 
 
+def _band(b) -> str:
+    return "-" if b is None else f"{b[0]:g}-{b[1]:g}"
+
+
 def threshold_table(maps, freqs=(0.3, 0.7, 1.1, 1.3, 1.5)) -> list[str]:
-    out = ["| variant | model | f [Hz] | rocking A [m/s^2] | overturning A [m/s^2] | safe islands above it |", "|---|---|---|---|---|---|"]
+    """Thresholds (the lowest amplitude seen per class) and mixed bands at some frequencies."""
+    out = [
+        "| variant | model | f [Hz] | rocking A [m/s^2] | its mixed band | overturning A [m/s^2] | its mixed band | safe islands above it |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
     for (variant, slide), mp in maps.items():
         for t in mp.thresholds:
             if any(abs(t["frequency"] - f) < 1e-9 for f in freqs):
                 isl = ", ".join(f"{a:g}-{b:g}" for a, b in t["islands"]) or "none"
-                out.append(f"| {variant} | {'slide' if slide else 'no-slide'} | {t['frequency']:g} | {t['rocking_threshold']} | {t['overturning_threshold']} | {isl} |")
+                out.append(
+                    f"| {variant} | {'slide' if slide else 'no-slide'} | {t['frequency']:g} | {t['rocking_threshold']} | "
+                    f"{_band(t['rocking_band'])} | {t['overturning_threshold']} | {_band(t['overturning_band'])} | {isl} |"
+                )
     return out
+
+
+def cost_lines(maps, tol) -> list[str]:
+    """How many runs the thresholds cost beyond the classification grids."""
+    grid = sum(mp.runs()["grid"] for mp in maps.values())
+    scan = sum(mp.runs()["scan"] for mp in maps.values())
+    return [
+        "Each threshold is the lowest amplitude at which its class was seen: the grid interval where the class first",
+        f"appears is scanned upwards at {tol:g} m/s^2 (outcomes near a threshold need not be monotone in the amplitude).",
+        "A mixed band runs from there to the highest amplitude at which the class changes again (- : none).",
+        f"The thresholds cost {scan} runs beyond the {grid} runs of the grids.",
+    ]
 
 
 def reproduce(out="rockslide-study", quick=False, scheduler=None, workers=None, overwrite=False, quiet=False, stream=None):
@@ -258,6 +281,8 @@ def _write_report(path, quick, checks, maps, timings, figs, out):
         *checks,
         "",
         "## Thresholds",
+        "",
+        *cost_lines(maps, next(iter(maps.values())).spec.tol),
         "",
         *threshold_table(maps),
         "",

@@ -130,7 +130,16 @@ def _overturns(row) -> bool:
 
 @dataclass
 class MapResult:
-    """All runs of a map and the per-frequency thresholds and islands."""
+    """All runs of a map and the per-frequency thresholds, mixed bands and islands.
+
+    Per frequency: ``{which}_threshold`` (``which`` = ``rocking`` or
+    ``overturning``), the lowest amplitude at which the class was seen (the
+    grid bracket where it first appears scanned at the tolerance step);
+    ``{which}_lower``, the run just below it without the class;
+    ``{which}_band``, ``[lowest, highest]`` amplitude between which the
+    class changes more than once (``None``: monotone); ``islands``, grid
+    amplitudes above the overturning threshold that do not overturn.
+    """
 
     spec: SweepSpec
     rows: list
@@ -140,6 +149,11 @@ class MapResult:
         import pandas as pd
 
         return pd.DataFrame(self.rows)
+
+    def runs(self) -> dict:
+        """Runs by purpose: ``grid`` (the classification grid) and ``scan`` (what the thresholds cost beyond it)."""
+        scan = sum(1 for r in self.rows if r.get("kind") == "refine")
+        return {"grid": len(self.rows) - scan, "scan": scan}
 
     def grid(self) -> np.ndarray:
         """Class index (0 rest, 1 rocking, 2 overturned, -1 failed) per (frequency, amplitude)."""
@@ -160,6 +174,57 @@ class MapResult:
 
     def to_json(self) -> list:
         return [dict(t) for t in self.thresholds]
+
+
+def scan_points(lo: float, hi: float, tol: float) -> list:
+    """Amplitudes strictly between ``lo`` and ``hi``, upwards, at a step of at most ``tol``.
+
+    ``lo`` and ``hi`` are grid amplitudes (already run); the step is
+    ``(hi - lo) / n`` with the least ``n`` that makes it ``tol`` or less.
+    """
+    n = max(1, math.ceil((hi - lo) / tol * (1 - 1e-9)))
+    return [round(lo + (hi - lo) * j / n, 9) for j in range(1, n)]
+
+
+def mixed_band(line: list, pred, threshold):
+    """``[lowest, highest]`` amplitude of a frequency's runs between which the class changes more than once.
+
+    ``line``: the runs of one frequency by amplitude (grid and scans);
+    ``threshold``: the lowest amplitude at which ``pred`` holds.  The band
+    runs from it to the highest amplitude at which ``pred`` changes between
+    neighbouring runs; ``None`` where the class, once seen, holds at every
+    run above (outcomes monotone in the amplitude).
+    """
+    if threshold is None:
+        return None
+    line = [r for r in line if r["class"] != "failed"]  # a failed run is no class
+    top = None
+    for r0, r1 in zip(line, line[1:]):
+        if r1["amplitude"] > threshold + 1e-12 and pred(r0) != pred(r1):
+            top = r1["amplitude"]
+    return None if top is None else [threshold, top]
+
+
+def _islands(rows, amps) -> list:
+    """Safe islands: grid amplitudes above the first overturning one that rest or rock, as ``[start, end]``.
+
+    A failed run is no class: it is no island, and it ends one.
+    """
+    islands = []
+    io = _first(rows, _overturns)
+    if io is None:
+        return islands
+    start = end = None
+    for j in range(io + 1, len(amps)):
+        if rows[j]["class"] in ("rest", "rocking"):
+            start = amps[j] if start is None else start
+            end = amps[j]
+        elif start is not None:
+            islands.append([start, end])
+            start = None
+    if start is not None:
+        islands.append([start, end])
+    return islands
 
 
 def _first(rows, pred):
@@ -198,7 +263,7 @@ def frequency_amplitude_map(spec: SweepSpec, executor=None, cache: dict | None =
 
     run([(f, a, "grid") for f in spec.frequencies for a in spec.amplitudes])
     amps = spec.amplitudes
-    brackets = {}  # (f, which) -> [lo, hi]
+    scans = {}  # (f, which) -> (points between two grid amplitudes, predicate)
     result = {}
     for f in spec.frequencies:
         rows = [cache[key(f, a)] for a in amps]
@@ -208,37 +273,23 @@ def frequency_amplitude_map(spec: SweepSpec, executor=None, cache: dict | None =
             res[f"{which}_threshold"] = None if i is None else amps[i]
             res[f"{which}_lower"] = None if i is None or i == 0 else amps[i - 1]
             if i is not None and i > 0:
-                brackets[(f, which)] = [amps[i - 1], amps[i], pred]
-        # safe islands: grid amplitudes above the first overturning one that do not overturn
-        islands = []
-        io = _first(rows, _overturns)
-        if io is not None:
-            start = None
-            for j in range(io + 1, len(amps)):
-                if not _overturns(rows[j]):
-                    start = amps[j] if start is None else start
-                    end = amps[j]
-                elif start is not None:
-                    islands.append([start, end])
-                    start = None
-            if start is not None:
-                islands.append([start, end])
-        res["islands"] = islands
+                scans[(f, which)] = (scan_points(amps[i - 1], amps[i], spec.tol), pred)
+        res["islands"] = _islands(rows, amps)
         result[f] = res
-    while True:
-        open_ = {k: b for k, b in brackets.items() if b[1] - b[0] > spec.tol * (1 + 1e-9)}
-        if not open_:
-            break
-        mids = {k: round(0.5 * (b[0] + b[1]), 9) for k, b in open_.items()}
-        run([(k[0], m, "refine") for k, m in mids.items()])
-        for k, m in mids.items():
-            b = brackets[k]
-            if b[2](cache[key(k[0], m)]):
-                b[1] = m
-            else:
-                b[0] = m
-    for (f, which), b in brackets.items():
-        result[f][f"{which}_threshold"] = b[1]
-        result[f][f"{which}_lower"] = b[0]
+    # the grid interval where a class first appears, scanned at the tolerance step
+    # (all intervals in one round): the lowest amplitude at which it is seen, and
+    # whether it changes again inside (outcomes need not be monotone in the
+    # amplitude, and a bisection could step over the first one)
+    run([(f, a, "refine") for (f, _), (points, _) in scans.items() for a in points])
+    for (f, which), (points, pred) in scans.items():
+        for a in points:
+            if pred(cache[key(f, a)]):
+                result[f][f"{which}_threshold"] = a
+                break
+            result[f][f"{which}_lower"] = a
+    for f in spec.frequencies:
+        line = sorted((r for r in cache.values() if abs(r["frequency"] - f) < 1e-9), key=lambda r: r["amplitude"])
+        for which, pred in (("rocking", _rocks), ("overturning", _overturns)):
+            result[f][f"{which}_band"] = mixed_band(line, pred, result[f][f"{which}_threshold"])
     rows = sorted(cache.values(), key=lambda r: (r["frequency"], r["amplitude"]))
     return MapResult(spec, rows, [result[f] for f in spec.frequencies])
