@@ -135,25 +135,14 @@ def paper_checks(runs, maps, tol):
     th_sl = {t["frequency"]: t["overturning_threshold"] for t in sl.thresholds}
     big = 1e9
     diffs = [(f, (th_sl[f] or big) - (th_ns[f] or big)) for f in th_ns]
-    # Where the body overturns as soon as it rocks (overturning within two grid
-    # steps above rocking), the outcome alternates between rocking and
-    # overturning from one amplitude to the next and with the integration
-    # tolerance (lossless impacts, a chaotic response): a bisected threshold
-    # there is one of many crossings, and the two models are compared to the
-    # amplitude grid step instead of the bisection tolerance.
-    step = float(np.min(np.diff(ns.spec.amplitudes))) if len(ns.spec.amplitudes) > 1 else tol
-    rock = {t["frequency"]: t["rocking_threshold"] for t in ns.thresholds}
-
-    def allowance(f):
-        o, r = th_ns[f], rock[f]
-        return step if (o is not None and r is not None and o - r <= 2 * step) else tol
-
-    worst_f, worst = min(diffs, key=lambda x: x[1] + allowance(x[0]))
+    # each threshold is the lowest amplitude at which overturning was seen (scanned at
+    # the tolerance): the two models are compared to that tolerance at every frequency
+    worst_f, worst = min(diffs, key=lambda x: x[1])
     best_f, best = max(diffs, key=lambda x: x[1])
-    ok = all(d >= -allowance(f) for f, d in diffs) and best > 1.0
+    ok = worst >= -tol and best > 1.0
     lines.append(_line(ok,
-                       f"Overturning needs a larger amplitude with slide than without: slide minus no-slide threshold is at least {worst:.3f} m/s^2 (at {worst_f:g} Hz, allowed down to -{allowance(worst_f):g}: "
-                       f"-{step:g} where the body overturns as soon as it rocks and the outcome alternates, else -{tol:g}) and at most {best:.2f} m/s^2 (at {best_f:g} Hz)."))  # fmt: skip
+                       f"Overturning needs a larger amplitude with slide than without: slide minus no-slide threshold is at least {worst:.3f} m/s^2 "
+                       f"(at {worst_f:g} Hz, allowed down to -{tol:g}) and at most {best:.2f} m/s^2 (at {best_f:g} Hz)."))  # fmt: skip
     f_lo, f_hi = min(th_sl), max(th_sl)
     a05 = sl.threshold(0.5) if any(abs(f - 0.5) < 1e-9 for f in th_sl) else None
     a15 = th_sl[f_hi]
