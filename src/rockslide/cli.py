@@ -343,8 +343,9 @@ def _scheduler(args):
 
     import distributed  # noqa: F401  (its loggers exist once it is imported)
 
-    # the sweep reports a lost cluster in one line; Dask's own log would add tracebacks
-    for name in [n for n in logging.root.manager.loggerDict if n == "distributed" or n.startswith("distributed.")]:
+    # the sweep reports a lost cluster in one line; Dask's own log (and asyncio's, for the
+    # gathers it leaves behind) would add tracebacks
+    for name in ["asyncio", *[n for n in logging.root.manager.loggerDict if n == "distributed" or n.startswith("distributed.")]]:
         logging.getLogger(name).setLevel(logging.CRITICAL + 1)
     if getattr(args, "executor", None) is None:
         args.executor = make_executor(args.scheduler, args.workers, timeout=args.timeout)

@@ -261,8 +261,8 @@ class DaskExecutor:
                             pending.add(fut)
                 except TimeoutError:
                     pass
-                except CancelledError:
-                    # the client lost its scheduler: Dask cancels every future
+                except (CancelledError, OSError):
+                    # the client lost its scheduler: Dask cancels every future, or the gather's stream closes
                     raise SweepError(
                         "the Dask scheduler was lost; the finished runs are kept; run the same command again to resume"
                     ) from None

@@ -1,12 +1,14 @@
-"""Frequency x amplitude maps: classification, thresholds by bisection, islands.
+"""Frequency x amplitude maps: classification, thresholds, mixed bands, islands.
 
 Every point of the grid is classified as ``rest``, ``rocking`` or
-``overturned`` within the run length.  Per frequency the smallest rocking
-and overturning amplitudes are found by scanning the grid for the first
-point that rocks (overturns) and bisecting between it and the grid point
-below.  Overturning is not monotonic in amplitude, so nothing assumes it:
-the whole grid is kept, and the amplitudes above the first overturning one
-that do not overturn are reported as "safe islands".
+``overturned`` within the run length.  Per frequency the grid interval
+where a class (rocking, overturning) first appears is scanned at the
+tolerance step: the threshold is the lowest amplitude at which the class
+was seen.  Near a threshold the outcome need not be monotone in the
+amplitude (a bisection would find one crossing among several), so nothing
+assumes it: the whole grid is kept, each class's mixed band runs from its
+threshold to the highest change of class, and the grid amplitudes above
+the first overturning one that rest or rock are the "safe islands".
 """
 
 from __future__ import annotations
