@@ -103,7 +103,7 @@ def errors(out, ref):
     imp, th, _ = out
     rimp, rth, _ = ref
     k = min(len(imp), len(rimp))
-    dt = max((abs(a - b) for a, b in zip(imp[:k], rimp[:k])), default=math.nan)
+    dt = max((abs(a - b) for a, b in zip(imp[:k], rimp[:k], strict=True)), default=math.nan)
     return dt, abs(th - rth), len(imp)
 
 
@@ -137,7 +137,9 @@ def main():
     e = errors(scipy_tight, ref)
     print(f"reference check: scipy DOP853 at rtol 1e-12 differs by {e[0]:.2e} s in impact times, {e[1]:.2e} rad in max |theta|")
     print()
-    print(f"| {'method':<26} | {'wall [ms]':>10} | {'/ (a)':>7} | {'steps':>9} | {'impacts':>7} | {'impact time err [s]':>19} | {'max theta err [rad]':>19} |")
+    print(
+        f"| {'method':<26} | {'wall [ms]':>10} | {'/ (a)':>7} | {'steps':>9} | {'impacts':>7} | {'impact time err [s]':>19} | {'max theta err [rad]':>19} |"
+    )
     print(f"|{'-' * 28}|{'-' * 11}:|{'-' * 8}:|{'-' * 10}:|{'-' * 8}:|{'-' * 20}:|{'-' * 20}:|")
     for name, t, out in rows:
         if out is None:

@@ -52,11 +52,15 @@ def main():
         if not args.skip_rk4 and name.startswith("nozaki"):
             t, res = timed(model, exc, duration, "rk4", 1, dt=1e-6)
             rows.append((name, "rk4 1e-6 s", 1, t, res))
-    print(f"| {'case':<21} | {'method':<10} | {'runs':>4} | {'median [ms]':>11} | {'steps':>8} | {'events':>6} | {'status':<10} | {'t_end [s]':>9} |")
+    print(
+        f"| {'case':<21} | {'method':<10} | {'runs':>4} | {'median [ms]':>11} | {'steps':>8} | {'events':>6} | {'status':<10} | {'t_end [s]':>9} |"
+    )
     print(f"|{'-' * 23}|{'-' * 12}|{'-' * 5}:|{'-' * 12}:|{'-' * 9}:|{'-' * 7}:|{'-' * 12}|{'-' * 10}:|")
     for name, method, n, t, res in rows:
         s = res.summary()
-        print(f"| {name:<21} | {method:<10} | {n:>4} | {t * 1e3:>11.2f} | {s['n_steps']:>8} | {len(res.events):>6} | {s['status']:<10} | {s['t_end']:>9.4f} |")
+        print(
+            f"| {name:<21} | {method:<10} | {n:>4} | {t * 1e3:>11.2f} | {s['n_steps']:>8} | {len(res.events):>6} | {s['status']:<10} | {s['t_end']:>9.4f} |"
+        )
 
 
 if __name__ == "__main__":

@@ -67,6 +67,7 @@ def _check_friction(mu0, mu):
 # 1. initiation of motion from rest (constant horizontal ground acceleration)
 # ---------------------------------------------------------------------------
 
+
 def rock_stick_limit(mu0, beta):
     """Largest ``a/g`` for which rocking on the trailing corner can stick.
 
@@ -224,6 +225,7 @@ def initiation_boundaries(mu0, mu, b, h):
 # 2. Newmark's sliding block, rectangular pulse
 # ---------------------------------------------------------------------------
 
+
 def newmark_rectangular_pulse(A, t_p, mu, g):
     """Newmark's rigid-plastic block on flat ground, rectangular pulse.
 
@@ -252,17 +254,16 @@ def newmark_rectangular_pulse(A, t_p, mu, g):
     s = math.copysign(1.0, A)
     a = abs(A)
     if a <= mu * g:
-        return {"slip": 0.0, "slip_X": 0.0, "t_stop": 0.0, "v_peak": 0.0,
-                "v_peak_X": 0.0, "t_peak": 0.0}
+        return {"slip": 0.0, "slip_X": 0.0, "t_stop": 0.0, "v_peak": 0.0, "v_peak_X": 0.0, "t_peak": 0.0}
     v_peak = (a - mu * g) * t_p
     d = a * t_p**2 * (a - mu * g) / (2.0 * mu * g)
-    return {"slip": d, "slip_X": -s * d, "t_stop": a * t_p / (mu * g),
-            "v_peak": v_peak, "v_peak_X": -s * v_peak, "t_peak": t_p}
+    return {"slip": d, "slip_X": -s * d, "t_stop": a * t_p / (mu * g), "v_peak": v_peak, "v_peak_X": -s * v_peak, "t_peak": t_p}
 
 
 # ---------------------------------------------------------------------------
 # 3. corner impact with friction-limited impulse
 # ---------------------------------------------------------------------------
+
 
 def corner_impact_stick_threshold(b, h):
     """``mu0`` needed for the corner impact to stick: ``3 b h / (b^2 + 4 h^2)``.
@@ -342,7 +343,7 @@ def corner_impact(b, h, mu, mu0, e=0.0):
     if mu0 >= mu_stick:
         regime = "stick"
         pn = -k * (b**2 + 4.0 * h**2) / (2.0 * R2)  # P_n / (M omega- b)
-        pt = k * 3.0 * b * h / (2.0 * R2)              # P_t / (M omega- b)
+        pt = k * 3.0 * b * h / (2.0 * R2)  # P_t / (M omega- b)
         ratio = 1.0 - 1.5 * k * b**2 / R2
     else:
         regime = "slide"
@@ -351,8 +352,8 @@ def corner_impact(b, h, mu, mu0, e=0.0):
         pt = -mu * pn
         ratio = 1.0 - 6.0 * k * b * (b - mu * h) / D
     # velocities / omega-
-    xd = -h + pt * b   # Xd+ = -h omega- + P_t / M
-    yd = b + pn * b    # Yd+ =  b omega- + P_n / M
+    xd = -h + pt * b  # Xd+ = -h omega- + P_t / M
+    yd = b + pn * b  # Yd+ =  b omega- + P_n / M
     vA = (xd + ratio * h, yd + ratio * b)
     vB = (xd + ratio * h, yd - ratio * b)
     T_plus = 0.5 * (xd**2 + yd**2) + 0.5 * (R2 / 3.0) * ratio**2
@@ -378,6 +379,7 @@ def corner_impact(b, h, mu, mu0, e=0.0):
 # ---------------------------------------------------------------------------
 # 4. uplift time under a sine
 # ---------------------------------------------------------------------------
+
 
 def uplift_time_sine(A, f, b, h, g):
     """First time ``|A sin(2 pi f t)|`` exceeds the uplift level ``g b/h``.
@@ -405,6 +407,7 @@ def uplift_time_sine(A, f, b, h, g):
 # ---------------------------------------------------------------------------
 # 5. free fall of the base
 # ---------------------------------------------------------------------------
+
 
 def flight_time_free_fall(aY_const, g):
     """Lift-off when the base accelerates down faster than gravity.

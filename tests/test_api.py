@@ -10,7 +10,6 @@ import pytest
 import rockslide as rs
 from rockslide.model import Arc, Body, Line, Model, Point, Site
 
-
 SUMMARY_KEYS = {
     "status", "t_end", "rocked", "t_rock", "overturned", "t_overturn", "max_abs_theta", "slipped",
     "t_first_slip", "n_impacts", "slip_distance", "max_constraint_residual", "t_first_negative_lam_n", "events",

@@ -20,7 +20,7 @@ def test_a_case_file_gives_the_same_run_as_the_command_line(tmp_path, capsys):
     case = tmp_path / "case.toml"
     case.write_text(
         '[model]\npreset = "housner-block"\nimpact = "newton:0.2"\n[model.set]\nb = 0.4\nh = 1.2\nmu0 = 0.8\n'
-        '[excitation]\namplitude = 7.5\nfrequency = 1.5\n[run]\nduration = 3\n'
+        "[excitation]\namplitude = 7.5\nfrequency = 1.5\n[run]\nduration = 3\n"
     )
     from_file = run_json(["simulate", "--config", str(case), "--json"], capsys)
     from_cli = run_json(["simulate", "--preset", "housner-block", "--impact", "newton:0.2", "--set", "b=0.4", "--set", "h=1.2",
@@ -45,12 +45,12 @@ def test_paths_in_a_case_file_are_relative_to_it(tmp_path, capsys):
 @pytest.mark.parametrize(
     "text, words",
     [
-        ('[model]\nwobble = 1\n', ["model.wobble", "a key of this command"]),
+        ("[model]\nwobble = 1\n", ["model.wobble", "a key of this command"]),
         ('[run]\nduration = "long"\n', ["run.duration", "a number"]),
         ('[model]\nmodel = "sticky"\n', ["model.model", "slide, no-slide"]),
-        ('[model]\nset = 3\n', ["model.set", "table"]),
+        ("[model]\nset = 3\n", ["model.set", "table"]),
         ('[output]\njson = "yes"\n', ["output.json", "true or false"]),
-        ('this is = not [toml', ["valid TOML"]),
+        ("this is = not [toml", ["valid TOML"]),
     ],
 )
 def test_bad_case_files_name_the_key(tmp_path, capsys, text, words):

@@ -66,9 +66,7 @@ def test_free_rocking_and_rk4_options(capsys):
     ],
 )
 def test_bad_input_exits_2_without_traceback(args, needle):
-    proc = subprocess.run(
-        [sys.executable, "-m", "rockslide.cli", "simulate", *args], capture_output=True, text=True, timeout=120
-    )
+    proc = subprocess.run([sys.executable, "-m", "rockslide.cli", "simulate", *args], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2
     assert "Traceback" not in proc.stderr
     lines = proc.stderr.strip().splitlines()

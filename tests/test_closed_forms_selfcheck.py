@@ -50,9 +50,16 @@ def _enumerate_modes(r, mu0, mu, b, h):
     for sA in _STATES:
         for sB in _STATES:
             rows, rhs = [], []
-            e1 = np.zeros(7); e1[0] = M; e1[4] = -1; e1[6] = -1
-            e2 = np.zeros(7); e2[1] = M; e2[3] = -1; e2[5] = -1
-            e3 = np.zeros(7); e3[2] = I
+            e1 = np.zeros(7)
+            e1[0] = M
+            e1[4] = -1
+            e1[6] = -1
+            e2 = np.zeros(7)
+            e2[1] = M
+            e2[3] = -1
+            e2[5] = -1
+            e3 = np.zeros(7)
+            e3[2] = I
             for k in "AB":
                 dx, dy = off[k]
                 n, f = col[k]
@@ -63,18 +70,29 @@ def _enumerate_modes(r, mu0, mu, b, h):
             for k, s in (("A", sA), ("B", sB)):
                 dx, dy = off[k]
                 n, f = col[k]
-                tan = np.zeros(7); tan[0] = 1; tan[2] = -dy   # Xdd - thdd dy
-                nor = np.zeros(7); nor[1] = 1; nor[2] = dx    # Ydd + thdd dx
+                tan = np.zeros(7)
+                tan[0] = 1
+                tan[2] = -dy  # Xdd - thdd dy
+                nor = np.zeros(7)
+                nor[1] = 1
+                nor[2] = dx  # Ydd + thdd dx
                 if s == "open":
-                    r1 = np.zeros(7); r1[n] = 1
-                    r2 = np.zeros(7); r2[f] = 1
-                    rows += [r1, r2]; rhs += [0.0, 0.0]
+                    r1 = np.zeros(7)
+                    r1[n] = 1
+                    r2 = np.zeros(7)
+                    r2[f] = 1
+                    rows += [r1, r2]
+                    rhs += [0.0, 0.0]
                 elif s == "stick":
-                    rows += [tan, nor]; rhs += [0.0, 0.0]
+                    rows += [tan, nor]
+                    rhs += [0.0, 0.0]
                 else:
                     sg = 1.0 if s == "slip+" else -1.0
-                    r2 = np.zeros(7); r2[f] = 1; r2[n] = sg * mu
-                    rows += [nor, r2]; rhs += [0.0, 0.0]
+                    r2 = np.zeros(7)
+                    r2[f] = 1
+                    r2[n] = sg * mu
+                    rows += [nor, r2]
+                    rhs += [0.0, 0.0]
             Amat = np.array(rows)
             rv = np.array(rhs)
             z, *_ = np.linalg.lstsq(Amat, rv, rcond=None)
@@ -187,8 +205,13 @@ def test_initiation_mu_below_mu0_follows_stick_priority(beta):
 
 
 CASES = [  # (mu0, mu, b/h): the reported ones, plus mu < mu0 cases
-    (0.3, 0.3, 0.5), (0.6, 0.6, 0.5), (0.3, 0.3, 0.25), (0.6, 0.6, 0.25),
-    (0.8, 0.4, 0.5), (0.8, 0.7, 0.5), (1.0, 1.0, 1.0 / 3.0),
+    (0.3, 0.3, 0.5),
+    (0.6, 0.6, 0.5),
+    (0.3, 0.3, 0.25),
+    (0.6, 0.6, 0.25),
+    (0.8, 0.4, 0.5),
+    (0.8, 0.7, 0.5),
+    (1.0, 1.0, 1.0 / 3.0),
 ]
 
 
@@ -222,7 +245,7 @@ def test_initiation_boundaries_by_bisection(mu0, mu, beta):
             found.append((0.5 * (lo + hi), m_lo, modes[i + 1]))
     expected = [x for x in cf.initiation_boundaries(mu0, mu, b, h) if x <= 4.0]
     assert len(found) == len(expected), (found, expected)
-    for (x, _, _), y in zip(found, expected):
+    for (x, _, _), y in zip(found, expected, strict=True):
         assert x == pytest.approx(y, abs=1e-9)
     iv = cf.initiation_intervals(mu0, mu, b, h)
     assert [m for (_, _, m) in iv][: len(found) + 1] == [found[0][1]] + [f[2] for f in found]
@@ -246,13 +269,16 @@ def test_rock_friction_required_is_pivot_force_ratio():
     I = (b * b + h * h) / 3.0
     for r in (0.41, 0.8, 2.0, 10.0):
         # unknowns Xdd, Ydd, thdd, N, F ; pivot B fixed
-        Amat = np.array([
-            [1, 0, 0, 0, -1],
-            [0, 1, 0, -1, 0],
-            [0, 0, I, b, -h],      # I thdd = -b N + h F
-            [1, 0, h, 0, 0],       # B tangential accel
-            [0, 1, -b, 0, 0],      # B normal accel
-        ], dtype=float)
+        Amat = np.array(
+            [
+                [1, 0, 0, 0, -1],
+                [0, 1, 0, -1, 0],
+                [0, 0, I, b, -h],  # I thdd = -b N + h F
+                [1, 0, h, 0, 0],  # B tangential accel
+                [0, 1, -b, 0, 0],  # B normal accel
+            ],
+            dtype=float,
+        )
         z = np.linalg.solve(Amat, [-r, -1.0, 0.0, 0.0, 0.0])
         assert z[4] / z[3] == pytest.approx(cf.rock_friction_required(r, b / h), rel=1e-12)
         assert z[4] / z[3] < cf.slide_rock_friction_limit(b / h)
@@ -261,6 +287,7 @@ def test_rock_friction_required_is_pivot_force_ratio():
 # ---------------------------------------------------------------------------
 # independent reference 2: Newmark block by explicit time stepping
 # ---------------------------------------------------------------------------
+
 
 def _step_newmark(A, t_p, mu, g, n_pulse):
     dt = t_p / n_pulse
@@ -320,6 +347,7 @@ def test_newmark_below_threshold_no_slip():
 # Darboux-Keller integration in normal-impulse space)
 # ---------------------------------------------------------------------------
 
+
 def _impact_setup(b, h, omega):
     M = 1.0
     I = M * (b * b + h * h) / 3.0
@@ -356,9 +384,16 @@ def _impact_direct(b, h, mu, mu0, e, omega=-1.7):
     u2 = u + Minv @ J.T @ P
     T1 = 0.5 * u @ Mm @ u
     T2 = 0.5 * u2 @ Mm @ u2
-    return dict(regime=regime, ratio=u2[2] / omega, vG=u2[:2] / omega,
-                P=P / (M * omega * b), loss=1 - T2 / T1, vA_minus=v / omega,
-                vA=(J @ u2) / omega, vB=(JB @ u2) / omega)
+    return dict(
+        regime=regime,
+        ratio=u2[2] / omega,
+        vG=u2[:2] / omega,
+        P=P / (M * omega * b),
+        loss=1 - T2 / T1,
+        vA_minus=v / omega,
+        vA=(J @ u2) / omega,
+        vB=(JB @ u2) / omega,
+    )
 
 
 def _impact_darboux_keller(b, h, mu, mu0, e, omega=-1.7, n=4000):
@@ -395,8 +430,7 @@ def _impact_darboux_keller(b, h, mu, mu0, e, omega=-1.7, n=4000):
         Pt += dpt
         Pn += dpn
     u2 = u + Minv @ J.T @ np.array([Pt, Pn])
-    return dict(ratio=u2[2] / omega, P=np.array([Pt, Pn]) / (M * omega * b),
-                stuck=abs(vt) <= 1e-12 * scale)
+    return dict(ratio=u2[2] / omega, P=np.array([Pt, Pn]) / (M * omega * b), stuck=abs(vt) <= 1e-12 * scale)
 
 
 IMPACT_CASES = [(0.5, m, e) for m in (0.0, 0.05, 0.2, 0.35, 0.36, 1.0) for e in (0.0, 0.5, 1.0)]
@@ -483,8 +517,7 @@ def test_corner_impact_friction_limit_and_energy():
 def test_corner_impact_B_separation():
     """B lifts after the impact for slender blocks; wide blocks (stick,
     b/h > sqrt 2) and frictionless b/h > 1/sqrt 2 would push B down."""
-    for beta, mu, sep in ((0.5, 1.0, True), (1.3, 5.0, True), (1.5, 5.0, False),
-                          (0.6, 0.0, True), (0.8, 0.0, False)):
+    for beta, mu, sep in ((0.5, 1.0, True), (1.3, 5.0, True), (1.5, 5.0, False), (0.6, 0.0, True), (0.8, 0.0, False)):
         res = cf.corner_impact(beta, 1.0, mu, mu, 0.0)
         ref = _impact_direct(beta, 1.0, mu, mu, 0.0)
         up = bool(ref["vB"][1] < 0.0)  # omega- < 0: upward velocity has v/omega < 0
@@ -502,6 +535,7 @@ def test_corner_impact_reported_values():
 # ---------------------------------------------------------------------------
 # 4 and 5: uplift time, free fall
 # ---------------------------------------------------------------------------
+
 
 @pytest.mark.parametrize("A_over_thr", (1.01, 1.5, 4.0, -2.0))
 def test_uplift_time_by_sampling(A_over_thr):

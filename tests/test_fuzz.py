@@ -86,7 +86,9 @@ def test_random_command_lines_end_cleanly(argv):
 
 TOML_VALUES = st.one_of(
     st.integers(-5, 5).map(str),
-    st.floats(allow_nan=True, allow_infinity=True).map(lambda v: "nan" if math.isnan(v) else ("inf" if v == math.inf else ("-inf" if v == -math.inf else repr(v)))),
+    st.floats(allow_nan=True, allow_infinity=True).map(
+        lambda v: "nan" if math.isnan(v) else ("inf" if v == math.inf else ("-inf" if v == -math.inf else repr(v)))
+    ),
     st.sampled_from(['"abc"', '"nozaki2009"', '"housner-block"', '"slide"', "true", "false", "[1, 2]", '"ratio:0.5"', "{a = 1}"]),
 )
 TOML_KEYS = st.sampled_from(["amplitude", "frequency", "duration", "preset", "model", "theta0", "impact", "method", "rtol",

@@ -46,7 +46,9 @@ CASES = {
     # vertical excitation: free flight and landing
     "flight": (
         rs.preset("housner-block", impact="newton:0.2"),
-        rs.Sine(3.0, 2.0, vertical_amplitude=12.0, vertical_frequency=2.0, vertical_phase=math.pi), 2.0, {},
+        rs.Sine(3.0, 2.0, vertical_amplitude=12.0, vertical_frequency=2.0, vertical_phase=math.pi),
+        2.0,
+        {},
     ),  # fmt: skip
 }
 
@@ -74,7 +76,11 @@ def test_compiled_loop_equals_python_loop(name):
     sc, sp = rc.summary(), rp.summary()
     for key, vp in sp.items():
         vc = sc[key]
-        if isinstance(vp, float) and math.isfinite(vp) and key not in ("energy_residual", "max_constraint_residual", "max_penetration", "t_max_abs_theta"):
+        if (
+            isinstance(vp, float)
+            and math.isfinite(vp)
+            and key not in ("energy_residual", "max_constraint_residual", "max_penetration", "t_max_abs_theta")
+        ):
             assert vc == pytest.approx(vp, rel=1e-6, abs=1e-8), key
         elif key == "t_max_abs_theta":
             # (a periodic motion reaches its largest tilt at several times alike)

@@ -9,10 +9,9 @@ import math
 
 import numpy as np
 import pytest
+from closed_forms import corner_impact, initiation_boundaries, initiation_mode, newmark_rectangular_pulse
 
 import rockslide as rs
-
-from closed_forms import corner_impact, initiation_boundaries, initiation_mode, newmark_rectangular_pulse
 
 G = 9.81
 MODE = {"seated": "rest", "sliding": "slide", "rocking-stick": "rock", "rocking-slip": "slide-rock"}
@@ -39,6 +38,7 @@ def started_mode(res):
 
 
 # --- mode initiation from rest (Shenton 1996) ---------------------------------------
+
 
 def initiation_cases():
     cases = []
@@ -68,6 +68,7 @@ def test_no_slide_model_never_slips():
 
 
 # --- sliding on both sites ---------------------------------------------------------
+
 
 def test_newmark_block_under_a_rectangular_pulse():
     """Slip and the time sticking returns against Newmark (1965); the pulse end is a breakpoint."""
@@ -125,7 +126,9 @@ def test_sliding_on_both_sites_uplifts_into_slide_rock():
 GRID = [
     (kw, f, A)
     for kw in (
-        {"mu": 0.3, "mu0": 0.7}, {"mu": 0.15, "mu0": 0.2}, {"mu": 0.3, "mu0": 0.4, "b": 0.25, "h": 1.0},
+        {"mu": 0.3, "mu0": 0.7},
+        {"mu": 0.15, "mu0": 0.2},
+        {"mu": 0.3, "mu0": 0.4, "b": 0.25, "h": 1.0},
         {"mu": 0.8, "mu0": 0.9, "impact": "newton:0.3"},
     )
     for f in (0.3, 1.1, 2.5)
@@ -189,6 +192,7 @@ def test_the_energy_audit_balances_a_forced_run():
 
 # --- flight --------------------------------------------------------------------------
 
+
 def test_flight_and_landing_under_a_vertical_base_acceleration_below_minus_g():
     """Relative to the base the block rises at -(g + a_Y) = g/2 for 0.2 s, then falls at g."""
     res = rs.simulate(rs.preset("housner-block"), step(ay=-1.5 * G, until=0.2), 1.0)
@@ -203,6 +207,7 @@ def test_flight_and_landing_under_a_vertical_base_acceleration_below_minus_g():
 
 
 # --- impacts -------------------------------------------------------------------------
+
 
 @pytest.mark.parametrize("mu", [0.05, 0.2, 1.0])
 def test_friction_limited_corner_impact_matches_the_closed_form(mu):
@@ -237,6 +242,7 @@ def test_every_impact_in_a_run_carries_impulse_and_energy():
 
 
 # --- overturning criteria ------------------------------------------------------------
+
 
 def one_sine(A, wp):
     t = np.linspace(0.0, 2 * math.pi / wp, 2001)
@@ -273,6 +279,7 @@ def test_overturned_block_reports_the_tipping_angle_reached():
 
 
 # --- bodies --------------------------------------------------------------------------
+
 
 def test_outline_of_a_rectangle_is_the_housner_block():
     b, h, M = 0.7, 1.2, 18e3

@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 import rockslide as rs
-from rockslide.contact.jacobians import constraint_terms, n_rows
 from rockslide.contact.geometry import n_params
+from rockslide.contact.jacobians import constraint_terms, n_rows
 from rockslide.dynamics.augmented import contact_moment
 from rockslide.dynamics.rates import accelerations, accelerations_full
 from rockslide.dynamics.reduced import new_work

@@ -67,8 +67,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--model", choices=("slide", "no-slide"), default="slide")
     s.add_argument("--amplitude", type=_float("--amplitude"), default=11.0, help="A in m/s^2 (default 11)")
     s.add_argument("--frequency", type=_float("--frequency"), default=1.2, help="f in Hz (default 1.2)")
-    s.add_argument("--duration", type=_float("--duration"),
-                   help="run length in s (default 10; with --record the record's length plus 5 s)")
+    s.add_argument("--duration", type=_float("--duration"), help="run length in s (default 10; with --record the record's length plus 5 s)")
     g = s.add_argument_group("ground motion (the default is a sine of --amplitude and --frequency)")
     g.add_argument("--record", help="a record file: PEER .AT2, two-column time/acceleration, or one column with --record-dt")
     g.add_argument("--vertical", help="a second record file with the vertical component")
@@ -77,8 +76,7 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--pga", type=_float("--pga"), help="scale the record to this peak ground acceleration, m/s^2")
     g.add_argument("--scale", type=_float("--scale"), help="scale the record by this factor")
     g.add_argument("--baseline", type=int, help="remove a velocity drift of this polynomial order from the record")
-    g.add_argument("--pulse", help="a pulse: one-sine, one-cosine, cycloidal-a|b|c, rectangular, ricker "
-                   "(with --amplitude, --frequency)")
+    g.add_argument("--pulse", help="a pulse: one-sine, one-cosine, cycloidal-a|b|c, rectangular, ricker (with --amplitude, --frequency)")
     g.add_argument("--cycles", type=int, default=1, help="cycles of a one-sine, one-cosine or cycloidal-c pulse")
     g.add_argument("--pulse-duration", type=_float("--pulse-duration"), help="length of a rectangular pulse, s")
     s.add_argument("--theta0", type=_float("--theta0"), default=0.0, help="initial tilt, rad")
@@ -339,9 +337,9 @@ def _scheduler(args):
         return args.scheduler
     import logging
 
-    from .sweep import make_executor
-
     import distributed  # noqa: F401  (its loggers exist once it is imported)
+
+    from .sweep import make_executor
 
     # the sweep reports a lost cluster in one line; Dask's own log (and asyncio's, for the
     # gathers it leaves behind) would add tracebacks

@@ -273,9 +273,7 @@ class Record(Excitation):
         if t.size < 2:
             raise ParameterError("t", t.size, "at least 2 samples")
         if ax.shape != t.shape or ay.shape != t.shape:
-            raise ParameterError(
-                "ax/ay", f"{ax.size}/{ay.size} samples", f"as many samples as t ({t.size})"
-            )
+            raise ParameterError("ax/ay", f"{ax.size}/{ay.size} samples", f"as many samples as t ({t.size})")
         for name, arr in (("t", t), ("ax", ax), ("ay", ay)):
             if not np.all(np.isfinite(arr)):
                 raise ParameterError(name, "non-finite samples", "finite values")
@@ -284,14 +282,14 @@ class Record(Excitation):
         object.__setattr__(self, "_tab", np.vstack([t, ax, ay]))
 
     @classmethod
-    def uniform(cls, dt: float, ax, ay=None, t0: float = 0.0, name: str = "") -> "Record":
+    def uniform(cls, dt: float, ax, ay=None, t0: float = 0.0, name: str = "") -> Record:
         """A record sampled every ``dt`` seconds from ``t0``."""
         check_positive("dt", dt)
         ax = np.asarray(ax, dtype=float).ravel()
         return cls(t0 + dt * np.arange(ax.size), ax, ay, name=name)
 
     @classmethod
-    def read(cls, path, units=None, dt=None, fmt=None, vertical=None, vertical_units=None, baseline=None) -> "Record":
+    def read(cls, path, units=None, dt=None, fmt=None, vertical=None, vertical_units=None, baseline=None) -> Record:
         """A ground motion from a file (PEER ``.AT2``, two-column or one-column text).
 
         ``units``: ``g`` (default for ``.AT2``), ``m/s2`` (default otherwise)
@@ -311,7 +309,7 @@ class Record(Excitation):
         rec = cls(t, ax, ay, name=name)
         return rec if baseline is None else rec.baseline_corrected(baseline)
 
-    def scaled(self, factor: float | None = None, pga: float | None = None) -> "Record":
+    def scaled(self, factor: float | None = None, pga: float | None = None) -> Record:
         """The record times ``factor``, or scaled so that its horizontal peak is ``pga`` (m/s^2)."""
         if (factor is None) == (pga is None):
             raise ParameterError("scaled", (factor, pga), "exactly one of factor or pga")
@@ -322,7 +320,7 @@ class Record(Excitation):
         factor = check_finite("factor", factor)
         return Record(self._tab[0], factor * self._tab[1], factor * self._tab[2], name=self.name)
 
-    def baseline_corrected(self, order: int = 1) -> "Record":
+    def baseline_corrected(self, order: int = 1) -> Record:
         """The record with the drift of its ground velocity removed.
 
         A polynomial of degree ``order`` is fitted by least squares to the

@@ -95,11 +95,7 @@ def study_specs(quick: bool):
 
 def direct_runs():
     """The runs of Figs. 5-10: A = 11 m/s^2 at 0.5 and 1.2 Hz, both models."""
-    return {
-        (slide, f): simulate(preset("nozaki2009", slide=slide), Sine(11.0, f), 10.0)
-        for f in (0.5, 1.2)
-        for slide in (False, True)
-    }
+    return {(slide, f): simulate(preset("nozaki2009", slide=slide), Sine(11.0, f), 10.0) for f in (0.5, 1.2) for slide in (False, True)}
 
 
 def _line(ok: bool, text: str) -> str:
@@ -112,24 +108,49 @@ def paper_checks(runs, maps, tol):
     ns05, sl05 = runs[(False, 0.5)], runs[(True, 0.5)]
     ns12, sl12 = runs[(False, 1.2)], runs[(True, 1.2)]
     s = sl05.summary()
-    lines.append(_line(not s["slipped"], f"0.5 Hz, 11 m/s^2: no slide occurs even in the slide model (first slip: {s['t_first_slip']}, slip distance {s['slip_distance']:.3g} m)."))
+    lines.append(
+        _line(
+            not s["slipped"],
+            f"0.5 Hz, 11 m/s^2: no slide occurs even in the slide model (first slip: {s['t_first_slip']}, slip distance {s['slip_distance']:.3g} m).",
+        )
+    )
     for name, r in (("without", ns05), ("with", sl05)):
         t = r.t_overturn
-        lines.append(_line(t is not None and 0.8 <= t <= 1.2, f"0.5 Hz: the body {name} slide overturns around t = 1.0 s (measured {t if t is None else round(t, 4)} s)."))
+        lines.append(
+            _line(
+                t is not None and 0.8 <= t <= 1.2,
+                f"0.5 Hz: the body {name} slide overturns around t = 1.0 s (measured {t if t is None else round(t, 4)} s).",
+            )
+        )
     t = ns12.t_overturn
     lines.append(_line(t is not None and t < 10.0, f"1.2 Hz: the body without slide overturns (at {t if t is None else round(t, 4)} s)."))
     s12 = sl12.summary()
-    lines.append(_line(not s12["overturned"] and s12["rocked"], f"1.2 Hz: with slide the body keeps rocking for the whole 10 s (status {s12['status']}, max |theta| {s12['max_abs_theta']:.3f} rad)."))
+    lines.append(
+        _line(
+            not s12["overturned"] and s12["rocked"],
+            f"1.2 Hz: with slide the body keeps rocking for the whole 10 s (status {s12['status']}, max |theta| {s12['max_abs_theta']:.3f} rad).",
+        )
+    )
     tf = s12["t_first_slip"]
     lines.append(_line(tf is not None and 0.35 <= tf <= 0.7 and s12["slip_distance"] > 0.05,
                        f"1.2 Hz: the contact point slides markedly from about t = 0.5 s (first slip {tf if tf is None else round(tf, 4)} s, slip distance {s12['slip_distance']:.3f} m)."))  # fmt: skip
     tt = np.linspace(0.0, 0.5, 201)
     d = float(np.max(np.abs(np.interp(tt, ns12.t, ns12.theta) - np.interp(tt, sl12.t, sl12.theta))))
-    lines.append(_line(d < 1e-3, f"1.2 Hz: from 0 to 0.5 s the angular displacement is almost the same with and without slide (largest difference {d:.2e} rad)."))
+    lines.append(
+        _line(
+            d < 1e-3,
+            f"1.2 Hz: from 0 to 0.5 s the angular displacement is almost the same with and without slide (largest difference {d:.2e} rad).",
+        )
+    )
     t_end = ns12.t_overturn or 10.0
     m_ns = float(np.nanmax(np.abs(ns12.moment[ns12.t <= t_end])))
     m_sl = float(np.nanmax(np.abs(sl12.moment[sl12.t <= t_end])))
-    lines.append(_line(m_ns > m_sl, f"Fig. 5: the moment about G of the constraint force without slide exceeds that of the friction with slide (peak {m_ns / 1e3:.1f} vs {m_sl / 1e3:.1f} kN m over 0-{t_end:.2f} s)."))
+    lines.append(
+        _line(
+            m_ns > m_sl,
+            f"Fig. 5: the moment about G of the constraint force without slide exceeds that of the friction with slide (peak {m_ns / 1e3:.1f} vs {m_sl / 1e3:.1f} kN m over 0-{t_end:.2f} s).",
+        )
+    )
     ns, sl = maps[("preset", False)], maps[("preset", True)]
     th_ns = {t["frequency"]: t["overturning_threshold"] for t in ns.thresholds}
     th_sl = {t["frequency"]: t["overturning_threshold"] for t in sl.thresholds}
@@ -147,7 +168,12 @@ def paper_checks(runs, maps, tol):
     a05 = sl.threshold(0.5) if any(abs(f - 0.5) < 1e-9 for f in th_sl) else None
     a15 = th_sl[f_hi]
     if a05 is not None:
-        lines.append(_line(a15 is not None and a15 > 2 * a05, f"The overturning amplitude rises steeply with frequency: with slide {a15} m/s^2 at {f_hi:g} Hz against {a05} m/s^2 at 0.5 Hz (ratio {((a15 or big) / a05):.2f} > 2)."))
+        lines.append(
+            _line(
+                a15 is not None and a15 > 2 * a05,
+                f"The overturning amplitude rises steeply with frequency: with slide {a15} m/s^2 at {f_hi:g} Hz against {a05} m/s^2 at 0.5 Hz (ratio {((a15 or big) / a05):.2f} > 2).",
+            )
+        )
     for name, mp in (("without", ns), ("with", sl)):
         t0 = next(t for t in mp.thresholds if abs(t["frequency"] - f_lo) < 1e-9)
         r, o = t0["rocking_threshold"], t0["overturning_threshold"]
@@ -211,9 +237,7 @@ def reproduce(out="rockslide-study", quick=False, scheduler=None, workers=None, 
     for (variant, slide), spec in specs.items():
         t1 = time.perf_counter()
         name = f"{variant}-{'slide' if slide else 'no-slide'}"
-        maps[(variant, slide)] = run_map(
-            spec, data / f"map-{name}.parquet", scheduler, workers, overwrite, progress, label=f"map {name}"
-        )
+        maps[(variant, slide)] = run_map(spec, data / f"map-{name}.parquet", scheduler, workers, overwrite, progress, label=f"map {name}")
         timings[f"sweep {name}"] = time.perf_counter() - t1
     t1 = time.perf_counter()
     figs = []
@@ -221,8 +245,14 @@ def reproduce(out="rockslide-study", quick=False, scheduler=None, workers=None, 
         stem = "fig4" if variant == "preset" else f"fig4-{variant}"
         figs += plot.fig4(maps[(variant, False)], maps[(variant, True)], out / stem, title=_variant_title(variant))
     figs += plot.fig5(runs[(False, 1.2)], runs[(True, 1.2)], out / "fig5")
-    figs += plot.fig_theta({"without slide": runs[(False, 0.5)], "with slide": runs[(True, 0.5)]}, out / "fig6", "Fig. 6: angular displacement, 0.5 Hz")
-    figs += plot.fig_s1({"without slide": runs[(False, 0.5)], "with slide": runs[(True, 0.5)]}, out / "fig7", "Fig. 7: transfer of the contact point, 0.5 Hz")
+    figs += plot.fig_theta(
+        {"without slide": runs[(False, 0.5)], "with slide": runs[(True, 0.5)]}, out / "fig6", "Fig. 6: angular displacement, 0.5 Hz"
+    )
+    figs += plot.fig_s1(
+        {"without slide": runs[(False, 0.5)], "with slide": runs[(True, 0.5)]},
+        out / "fig7",
+        "Fig. 7: transfer of the contact point, 0.5 Hz",
+    )
     figs += plot.fig_theta({"without slide": runs[(False, 1.2)]}, out / "fig8", "Fig. 8: angular displacement without slide, 1.2 Hz")
     figs += plot.fig_theta({"with slide": runs[(True, 1.2)]}, out / "fig9", "Fig. 9: angular displacement with slide, 1.2 Hz")
     figs += plot.fig_s1({"with slide": runs[(True, 1.2)]}, out / "fig10", "Fig. 10: transfer of the contact point with slide, 1.2 Hz")

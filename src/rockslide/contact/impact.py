@@ -31,7 +31,6 @@ from .geometry import body_point, closest_contact, nearest_feature
 from .impact_kernels import GAP_CLOSE, LAW_NEWTON, LAW_RATIO, LAW_STICK, V_TOL, kinetic
 
 
-
 @dataclass(frozen=True)
 class ContactFrame:
     """A site's contact frame at an impact (base frame, relative to G)."""
@@ -164,7 +163,7 @@ class ImpactLaw:
     def spec(self) -> str:
         return self.name
 
-    def plastic(self) -> "ImpactLaw":
+    def plastic(self) -> ImpactLaw:
         """The law without normal restitution (for the end of a bouncing series)."""
         return self
 
@@ -253,7 +252,7 @@ class Newton(ImpactLaw):
     def spec(self) -> str:
         return f"newton:{self.E:g}"
 
-    def plastic(self) -> "Newton":
+    def plastic(self) -> Newton:
         return Newton(0.0)
 
     def kernel(self):
@@ -397,8 +396,7 @@ def contact_frames(model, S, q, feat=None) -> list:
     out = np.empty((n, 5))
     frame_data(S, float(q[0]), float(q[1]), float(q[2]), fe, out)
     return [
-        ContactFrame(site.name, out[k, 0:2].copy(), out[k, 2:4].copy(), bool(out[k, 4] <= GAP_CLOSE))
-        for k, site in enumerate(model.sites)
+        ContactFrame(site.name, out[k, 0:2].copy(), out[k, 2:4].copy(), bool(out[k, 4] <= GAP_CLOSE)) for k, site in enumerate(model.sites)
     ]
 
 

@@ -40,8 +40,22 @@ from ..contact.geometry import CORNER_HI, EXT_HI, EXT_LO, FACE, LINE, body_point
 from ..dynamics.augmented import slip_velocity
 from ..dynamics.rates import accelerations
 from ..dynamics.state import (
-    FLIGHT, NSITE, OPEN, P_FALL_ANGLE, P_G, P_I, P_M, P_MU0, P_ROCK, P_SIDE0, P_SLIDE, SEATED, STICK,
-    holds_pull, mode_of, s_index,
+    FLIGHT,
+    NSITE,
+    OPEN,
+    P_FALL_ANGLE,
+    P_G,
+    P_I,
+    P_M,
+    P_MU0,
+    P_ROCK,
+    P_SIDE0,
+    P_SLIDE,
+    SEATED,
+    STICK,
+    holds_pull,
+    mode_of,
+    s_index,
 )  # fmt: skip
 
 EV_GAP = 0  # + k: the gap of open site k closes

@@ -18,18 +18,40 @@ import math
 import numpy as np
 
 from ..contact.geometry import body_point, closest_contact
+from ..contact.impact_kernels import REG_SLIDE, V_PLASTIC
 from ..dynamics.state import (
-    FLIGHT, IDI, ISLIP, MODE_NAMES, NQ, NSITE, NY, OPEN, P_SIDE0, SEATED, SLIDING, SLIP, holds_pull, mode_of,
+    FLIGHT,
+    IDI,
+    ISLIP,
+    MODE_NAMES,
+    NQ,
+    NSITE,
+    NY,
+    OPEN,
+    P_SIDE0,
+    SEATED,
+    SLIDING,
+    SLIP,
+    holds_pull,
+    mode_of,
 )  # fmt: skip
 from ..errors import ParameterError, check_finite, check_positive
 from ..excitation import as_excitation
 from . import kernel as kn
+from . import loop as lp
 from .events import (
-    EV_FACE, EV_FALL, EV_FRIC, EV_GAP, EV_LAMN, EV_OVERTURN, EV_ROCKING, EV_SEAT_LIFT, EV_SEAT_SLIP, EV_UPLIFT,
+    EV_FACE,
+    EV_FALL,
+    EV_FRIC,
+    EV_GAP,
+    EV_LAMN,
+    EV_OVERTURN,
+    EV_ROCKING,
+    EV_SEAT_LIFT,
+    EV_SEAT_SLIP,
+    EV_UPLIFT,
     NEV,
 )  # fmt: skip
-from ..contact.impact_kernels import REG_SLIDE, V_PLASTIC
-from . import loop as lp
 from .guards import Guard, fixed_steps
 from .loop import STALL_COUNT, STALL_DT, ZENO_COUNT, ZENO_WINDOW
 from .modes import BELOW_BASE, NONE_CONSISTENT, PEN_TOL, ContactState, Inconsistent, ModeChooser, failure_message
@@ -96,7 +118,11 @@ class _Run:
             raise ParameterError("dt", solver.dt, f"a fixed step of at most {exc_step:.4g} s (1/16 of the excitation's period)")
         if save_dt > 0.0 and duration / save_dt > MAX_SAVED_ROWS:
             lo = duration / MAX_SAVED_ROWS
-            raise ParameterError("save_dt", save_dt, f"a spacing of at least {lo:.3g} s for {duration:g} s (at most {MAX_SAVED_ROWS} saved states), or < 0 (none)")
+            raise ParameterError(
+                "save_dt",
+                save_dt,
+                f"a spacing of at least {lo:.3g} s for {duration:g} s (at most {MAX_SAVED_ROWS} saved states), or < 0 (none)",
+            )
         if not solver.adaptive and 0.0 < save_dt < solver.dt * 2.0 / BUF_ROWS:
             # more saved states in one fixed step than the buffer holds
             lo = solver.dt * 2.0 / BUF_ROWS
@@ -227,10 +253,14 @@ class _Run:
                 self.t_now = float(self.pr.lp[lp.LP_T])
                 self.flush_log()
             t = self.t_now
-            return "failed", (
-                f"Numerical breakdown ({type(exc).__name__}) at t = {t:.9g} s: the masses, lengths or "
-                "excitation are outside what the integrator can represent."
-            ), t
+            return (
+                "failed",
+                (
+                    f"Numerical breakdown ({type(exc).__name__}) at t = {t:.9g} s: the masses, lengths or "
+                    "excitation are outside what the integrator can represent."
+                ),
+                t,
+            )
 
     def _run(self, theta0, omega0):
         t = 0.0
@@ -271,9 +301,7 @@ class _Run:
         lps[lp.LP_LAST_SWITCH] = -1.0
         lps[lp.LP_T_NEG_LAMN] = lps[lp.LP_T_STATIC] = math.nan
         lps[lp.LP_EVENT_BUDGET] = self.guard.event_budget(0.0)
-        self.pr = pr = lp.Progress(
-            lps, y.copy(), np.zeros((NSITE + 1, ZENO_COUNT)), np.zeros(NSITE + 1, dtype=np.int64), np.zeros(4)
-        )
+        self.pr = pr = lp.Progress(lps, y.copy(), np.zeros((NSITE + 1, ZENO_COUNT)), np.zeros(NSITE + 1, dtype=np.int64), np.zeros(4))
         y = y.copy()
         stopped = None
         while True:

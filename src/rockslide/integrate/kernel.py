@@ -23,12 +23,37 @@ from ..contact.jacobians import J_C, J_Q, J_S, constraint_rows, n_rows
 from ..dynamics.rates import accelerations
 from ..dynamics.reduced import new_work
 from ..dynamics.state import (
-    ERR_DIM, IDF, IDI, IW, NERR, NQ, NSITE, NY, OPEN, P_G, P_I, P_M, STICK, mode_of, s_index,
+    ERR_DIM,
+    IDF,
+    IDI,
+    IW,
+    NERR,
+    NQ,
+    NSITE,
+    NY,
+    OPEN,
+    P_G,
+    P_I,
+    P_M,
+    STICK,
+    mode_of,
+    s_index,
 )  # fmt: skip
 from ..excitation import exc_eval
 from .events import (
-    BRENT_MAX_ITER, BS_FB, EV_GAP, NEV, arm_touching, brent_init, brent_propose, brent_result, brent_start,
-    event_values, first_crossing_into, first_event, gap_value,
+    BRENT_MAX_ITER,
+    BS_FB,
+    EV_GAP,
+    NEV,
+    arm_touching,
+    brent_init,
+    brent_propose,
+    brent_result,
+    brent_start,
+    event_values,
+    first_crossing_into,
+    first_event,
+    gap_value,
 )  # fmt: skip
 
 # codes returned by advance
@@ -133,6 +158,8 @@ class Bracket(NamedTuple):
     tsub: np.ndarray
     mask: np.ndarray
     n_sub: int
+
+
 # saved rows: [t, y (NY), cs (2), sig (2), feat (2)]
 COL_CS = 1 + NY
 COL_SIG = COL_CS + NSITE

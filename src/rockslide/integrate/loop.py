@@ -24,14 +24,30 @@ import numpy as np
 from numba import njit
 
 from ..contact.geometry import CORNER_HI, CORNER_LO, EXT_HI, EXT_LO, FACE
-from ..contact.impact_kernels import (
-    GAP_CLOSE, O_PN, O_PT, O_REGIME, O_SEATED, O_V, REG_SLIDE, V_PLASTIC, apply_law, contact_row, kinetic,
-)  # fmt: skip
 from ..contact.impact import frame_data
+from ..contact.impact_kernels import (
+    GAP_CLOSE,
+    O_PN,
+    O_PT,
+    O_REGIME,
+    O_SEATED,
+    O_V,
+    REG_SLIDE,
+    V_PLASTIC,
+    apply_law,
+    contact_row,
+    kinetic,
+)  # fmt: skip
 from ..dynamics.state import FLIGHT, IDI, NQ, NSITE, OPEN, SEATED, SLIDING, SLIP, holds_pull, mode_of, s_index
 from . import kernel as kn
 from .events import (
-    EV_FACE, EV_FALL, EV_FRIC, EV_GAP, EV_LAMN, EV_OVERTURN, EV_ROCKING,
+    EV_FACE,
+    EV_FALL,
+    EV_FRIC,
+    EV_GAP,
+    EV_LAMN,
+    EV_OVERTURN,
+    EV_ROCKING,
 )  # fmt: skip
 from .modes import BELOW_BASE, CHOSEN, approaching_site, choose_state, rest_on_both, site_kinematics, stop_normal
 

@@ -13,7 +13,20 @@ from ..dynamics.augmented import contact_moment, slip_velocity
 from ..dynamics.rates import accelerations
 from ..dynamics.reduced import new_work
 from ..dynamics.state import (
-    FLIGHT, IDF, IDI, ISLIP, IW, MODE_NAMES, NQ, NSITE, NY, OPEN, P_ARM, SEATED, SLIP, mode_of,
+    FLIGHT,
+    IDF,
+    IDI,
+    ISLIP,
+    IW,
+    MODE_NAMES,
+    NQ,
+    NSITE,
+    NY,
+    OPEN,
+    P_ARM,
+    SEATED,
+    SLIP,
+    mode_of,
     s_index,
 )  # fmt: skip
 from ..excitation import exc_eval

@@ -58,7 +58,7 @@ def _convert(key: str, value, action: argparse.Action, base: Path):
         vals = value if isinstance(value, list) else [value]
         if not all(isinstance(v, str) for v in vals):
             raise ParameterError(key, value, "a list of paths")
-        return [str((base / v)) if dest in PATH_KEYS else v for v in vals]
+        return [str(base / v) if dest in PATH_KEYS else v for v in vals]
     if dest in ("pga", "scale") and action.type is not None and getattr(action.type, "__name__", "") == "conv" and isinstance(value, list):
         if not value or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and v > 0 for v in value):
             raise ParameterError(key, value, "a list of positive numbers")

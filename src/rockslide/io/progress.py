@@ -65,9 +65,7 @@ class RichProgress:
                 speed = task.finished_speed or task.speed
                 return Text(f"{speed:.1f} runs/s" if speed else "- runs/s")
 
-        self.progress = Progress(
-            TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), Rate(""), TimeRemainingColumn()
-        )
+        self.progress = Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), Rate(""), TimeRemainingColumn())
         self.progress.start()
         self.task = self.progress.add_task(label, total=0)
 

@@ -30,7 +30,7 @@ class Body:
         check_positive("I", self.I)
 
     @staticmethod
-    def from_outline(points, M=None, I=None, density=None, **model_options) -> "Model":
+    def from_outline(points, M=None, I=None, density=None, **model_options) -> Model:
         """A model of a convex polygonal body standing on its two lowest corners on flat ground.
 
         ``points``: the corners counter-clockwise (any frame: G is the
@@ -176,20 +176,16 @@ class Model:
             gap, s1, _, _, _ = closest_contact(row, X0, Y0, 0.0)
             scale = max(1.0, abs(X0), abs(Y0))
             if not abs(gap) <= 1e-9 * scale:
-                raise ParameterError(
-                    f"site {site.name}", f"gap {gap:.6g} m at rest", "a site that touches the base at rest (gap 0)"
-                )
+                raise ParameterError(f"site {site.name}", f"gap {gap:.6g} m at rest", "a site that touches the base at rest (gap 0)")
             px, py, _, _ = body_point(row, X0, Y0, 0.0, s1)
             if not py < Y0:
-                raise ParameterError(
-                    f"site {site.name}", f"contact at height {py - Y0:.6g} m relative to G", "a contact point below G"
-                )
+                raise ParameterError(f"site {site.name}", f"contact at height {py - Y0:.6g} m relative to G", "a contact point below G")
             sides.append(math.copysign(1.0, px - X0) if px != X0 else 0.0)
         if sides[0] <= 0 or sides[1] >= 0:
             raise ParameterError("sites", "contact points", "site A right of G and site B left of G")
 
     # --- derived ---------------------------------------------------------
-    def with_(self, **changes) -> "Model":
+    def with_(self, **changes) -> Model:
         return replace(self, **changes)
 
     @property
@@ -249,7 +245,9 @@ class Model:
         def half(points):
             out = []
             for q in points:
-                while len(out) >= 2 and (out[-1][0] - out[-2][0]) * (q[1] - out[-2][1]) - (out[-1][1] - out[-2][1]) * (q[0] - out[-2][0]) <= 0:
+                while (
+                    len(out) >= 2 and (out[-1][0] - out[-2][0]) * (q[1] - out[-2][1]) - (out[-1][1] - out[-2][1]) * (q[0] - out[-2][0]) <= 0
+                ):
                     out.pop()
                 out.append(q)
             return out

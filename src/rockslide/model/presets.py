@@ -10,6 +10,7 @@ from ..errors import ParameterError, check_finite, check_positive
 from .body import Body, Model, Site
 from .profiles import Arc, Line, Point
 
+
 def nozaki2009(
     slide=True, M=18e3, I=1.7e4, x0=0.7, y0=1.2, phi=0.5, r=1.3e-2, mu=0.3, mu0=0.7, g=9.81,
     R=1.4, impact="ratio:1.0", pivot="bilateral", moment="exact", face=1.0, overturn="static",
@@ -115,7 +116,7 @@ def preset(name: str, slide: bool = True, **overrides) -> Model:
     return PRESETS[name](slide=slide, **clean)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _signature(name: str):
     # read once per preset: a sweep builds its model for every run
     return inspect.signature(PRESETS[name]).parameters

@@ -68,7 +68,7 @@ class Line:
     def normal(self):
         return -self.ty, self.tx
 
-    def corner(self, s: float) -> "Point":
+    def corner(self, s: float) -> Point:
         """The end corner of the face at arc length ``s``."""
         return Point(self.x + s * self.tx, self.y + s * self.ty)
 

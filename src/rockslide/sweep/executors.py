@@ -29,7 +29,6 @@ from concurrent.futures.process import BrokenProcessPool
 
 from ..errors import ParameterError, SweepError
 
-
 #: runs per task sent to a worker at most: enough to make the cost of sending
 #: a task small against the runs, few enough that results stream back steadily
 #: (a chunk's rows return together: a killed worker loses the finished runs of

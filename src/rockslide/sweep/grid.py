@@ -201,7 +201,7 @@ def mixed_band(line: list, pred, threshold):
         return None
     line = [r for r in line if r["class"] != "failed"]  # a failed run is no class
     top = None
-    for r0, r1 in zip(line, line[1:]):
+    for r0, r1 in zip(line, line[1:], strict=False):
         if r1["amplitude"] > threshold + 1e-12 and pred(r0) != pred(r1):
             top = r1["amplitude"]
     return None if top is None else [threshold, top]
