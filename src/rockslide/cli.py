@@ -16,6 +16,9 @@ EXIT_INTERRUPTED = 130
 
 
 class _Parser(argparse.ArgumentParser):
+    #: the subcommands' parsers by name (a case file fills their defaults)
+    subcommands: dict[str, argparse.ArgumentParser]
+
     def error(self, message):  # one clear line, exit status 2
         self.exit(2, f"rockslide: error: {message}\n")
 
@@ -56,7 +59,7 @@ def _setting(text):
         return name.strip(), value.strip()
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser() -> _Parser:
     from ._version import __version__
 
     p = _Parser(prog="rockslide", description="Rocking, sliding and overturning of a rigid body on a shaking base.")

@@ -25,8 +25,8 @@ from dataclasses import dataclass, field
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 
+from ._jit import njit
 from .errors import ParameterError, check_finite, check_nonnegative, check_positive
 
 SINE = 0
@@ -236,6 +236,7 @@ class Pulse(Excitation):
             phi = cycloidal_c_phase(self.n)
             return np.array([P_CYC_C, A, w, phi, (self.n + 0.5 - phi / math.pi) / f, 0.0])
         if k == "rectangular":
+            assert self.duration is not None  # checked when made
             return np.array([P_RECT, A, 0.0, 0.0, float(self.duration), 0.0])
         t0 = 1.5 / f if self.t0 is None else float(self.t0)
         return np.array([P_RICKER, A, w, f, 2.0 * t0, t0])

@@ -93,6 +93,7 @@ def fit_lognormal(levels, n, z) -> tuple[float, float]:
                      options={"xatol": 1e-10, "fatol": 1e-12, "maxiter": 4000})  # fmt: skip
         if best is None or r.fun < best.fun:
             best = r
+    assert best is not None
     return math.exp(best.x[0]), math.exp(best.x[1])
 
 

@@ -26,7 +26,7 @@ All functions return tuples of floats so that the hot loop allocates nothing.
 
 import math
 
-from numba import njit
+from .._jit import njit
 
 POINT = 0
 LINE = 1

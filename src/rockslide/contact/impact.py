@@ -24,8 +24,8 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from numba import njit
 
+from .._jit import njit
 from ..errors import ParameterError, check_range
 from .geometry import body_point, closest_contact, nearest_feature
 from .impact_kernels import GAP_CLOSE, LAW_NEWTON, LAW_RATIO, LAW_STICK, V_TOL, kinetic

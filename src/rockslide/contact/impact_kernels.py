@@ -20,7 +20,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+
+from .._jit import njit
 
 #: a normal velocity below -V_TOL (m/s) is an approach
 V_TOL = 1e-9

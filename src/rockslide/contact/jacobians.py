@@ -27,8 +27,8 @@ differentiated once: ``B q'' = gamma_roll``.
 import math
 
 import numpy as np
-from numba import njit
 
+from .._jit import njit
 from ..dynamics.state import NQ, NY
 from .geometry import BASE, BODY, POINT, base_normal, body_tangent, has_tangency, n_params, profile_eval
 

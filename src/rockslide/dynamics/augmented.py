@@ -40,8 +40,8 @@ contact forces are statically indeterminate and reported as NaN).
 """
 
 import numpy as np
-from numba import njit
 
+from .._jit import njit
 from ..contact.geometry import BODY, base_normal, material_velocity, n_params, profile_eval, rotate
 from ..contact.jacobians import constraint_terms, n_rows, rolling_terms
 from .linalg import solve_small

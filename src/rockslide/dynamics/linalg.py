@@ -1,7 +1,8 @@
 """Dense solve for the small augmented systems (n <= 9), allocation-light."""
 
 import numpy as np
-from numba import njit
+
+from .._jit import njit
 
 
 @njit(cache=True)

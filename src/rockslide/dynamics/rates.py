@@ -9,8 +9,8 @@ two differ only in how the augmented system is solved.
 import math
 
 import numpy as np
-from numba import njit
 
+from .._jit import njit
 from ..contact.geometry import n_params
 from .augmented import L_NS, L_S, NMAX, contact_solve, slip_velocity
 from .reduced import solve_rates

@@ -42,8 +42,8 @@ import math
 from collections import namedtuple
 
 import numpy as np
-from numba import njit
 
+from .._jit import njit
 from ..contact.geometry import base_normal, n_params
 from ..contact.jacobians import J_G, J_Q, J_S, J_WIDTH, constraint_rows, n_rows, rolling_row
 from .state import NQ, NSITE, OPEN, P_G, P_I, P_M, P_MU, ROCK_SLIP, SLIP, STICK, holds_pull, mode_of, s_index

@@ -20,7 +20,7 @@ the profile itself (0) or, for a finite body face, one of its end corners
 section 4) are combinations of site states, see :func:`mode_of`.
 """
 
-from numba import njit
+from .._jit import njit
 
 NSITE = 2
 IX, IY, ITH = 0, 1, 2

@@ -77,7 +77,7 @@ def augmented_system(model, y, mode="stick", pivot="A", aX=0.0, aY=0.0, sigma=1.
     z = contact_solve(cs, sig, sn, feat, y, aX, aY, P, S, lay, lam2, A.copy(), rhs.copy())
     n = assemble(cs, sig, sn, feat, y, aX, aY, P, S, A, rhs, lay)
     z = z[:n].copy()
-    blocks = {"C": [], "Cq": [], "Cs": [], "B": [], "gamma": []}
+    blocks: dict[str, list] = {"C": [], "Cq": [], "Cs": [], "B": [], "gamma": []}
     sdd, lam = [], []
     forces = {}
     for k in range(NSITE):

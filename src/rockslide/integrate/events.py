@@ -33,8 +33,8 @@ Pure pieces, each tested on its own:
 import math
 
 import numpy as np
-from numba import njit
 
+from .._jit import njit
 from ..contact.friction import seated_slide_drive
 from ..contact.geometry import CORNER_HI, EXT_HI, EXT_LO, FACE, LINE, body_point, closest_contact, nearest_feature
 from ..dynamics.augmented import slip_velocity

@@ -157,8 +157,8 @@ class _Run:
         # two rows at a switch; with save_dt > 0 the steps depend on the rows)
         self.rec_step = kn.Recorder(self.rec.buf[: rows - lp.ROWS_RESERVED], save_dt, self.stats, self.rec.pos)
         self.stats[kn.ST_PEN] = self.stats[kn.ST_PULL] = self.stats[kn.ST_CONE] = -math.inf
-        self.t_first_negative_lam_n = None
-        self.t_static_limit = None
+        self.t_first_negative_lam_n: float | None = None
+        self.t_static_limit: float | None = None
         self.impact_times: list[float] = []
         self.site_impacts: list[list[float]] = [[] for _ in range(NSITE)]
         self.chooser = ModeChooser(model, self.P, self.S, self.exc_pack)
@@ -167,7 +167,7 @@ class _Run:
     def site_name(self, k):
         return self.model.sites[k].name
 
-    def save(self, t, y, st: ContactState):
+    def save(self, t, y, st: ContactState | kn.Contact):
         if self.save_dt < 0:
             return
         if self.rec.pos[kn.REC_N] >= self.rec.buf.shape[0]:
@@ -569,7 +569,7 @@ class _Run:
 SAMPLED_SPACING = 0.05
 
 
-def _adaptive_for(breaks, duration) -> type[ExplicitRK]:
+def _adaptive_for(breaks, duration) -> type[Dop853] | type[Dopri5]:
     """The adaptive tableau for an excitation: DOP853 where the excitation is smooth.
 
     No step spans a breakpoint of the excitation; a record has one per

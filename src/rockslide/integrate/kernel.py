@@ -16,8 +16,8 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 
+from .._jit import njit
 from ..contact.geometry import BODY, base_normal, closest_contact, n_params, profile_eval, rotate
 from ..contact.jacobians import J_C, J_Q, J_S, constraint_rows, n_rows
 from ..dynamics.rates import accelerations

@@ -21,8 +21,8 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 
+from .._jit import njit
 from ..contact.geometry import CORNER_HI, CORNER_LO, EXT_HI, EXT_LO, FACE
 from ..contact.impact import frame_data
 from ..contact.impact_kernels import (

@@ -33,8 +33,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
+from .._jit import njit
 from ..contact.friction import seated_slide_drive, slip_direction
 from ..contact.geometry import (
     CORNER_HI,

@@ -6,8 +6,8 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from numba import njit
 
+from .._jit import njit
 from ..contact.geometry import BODY, base_normal, profile_eval, rotate
 from ..dynamics.augmented import contact_moment, slip_velocity
 from ..dynamics.rates import accelerations

@@ -74,8 +74,10 @@ def _convert(key: str, value, action: argparse.Action, base: Path):
     if action.type is not None:  # a number option
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ParameterError(key, value, "a number")
+        conv = action.type
+        assert callable(conv)  # the number options' converters
         try:
-            return action.type(str(value))
+            return conv(str(value))
         except (argparse.ArgumentTypeError, ValueError) as exc:
             raise ParameterError(key, value, f"a valid value ({exc})") from None
     if not isinstance(value, str):

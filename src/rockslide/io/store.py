@@ -24,6 +24,7 @@ import os
 import shutil
 import time
 from pathlib import Path
+from typing import TextIO
 
 from ..errors import ParameterError
 
@@ -118,7 +119,7 @@ class RunStore:
             tmp = self.path / ("_" + META + ".tmp")
             tmp.write_text(json.dumps({"format": FORMAT, "version": VERSION, "inputs": self.inputs}, indent=1))
             os.replace(tmp, self.path / META)
-        self._journal = None
+        self._journal: TextIO | None = None
         self._last_fold = time.monotonic()
         self._last_sync = time.monotonic()
         self._check_parts()
@@ -224,10 +225,11 @@ class RunStore:
     def append(self, row: dict) -> None:
         if self._journal is None:
             self._journal = open(self.path / JOURNAL, "a", encoding="utf-8")
-        self._journal.write(json.dumps({k: _clean(v) for k, v in row.items()}) + "\n")
-        self._journal.flush()
+        journal = self._journal
+        journal.write(json.dumps({k: _clean(v) for k, v in row.items()}) + "\n")
+        journal.flush()
         if time.monotonic() - self._last_sync > SYNC_EVERY:
-            os.fsync(self._journal.fileno())
+            os.fsync(journal.fileno())
             self._last_sync = time.monotonic()
         if time.monotonic() - self._last_fold > self.fold_every:
             self.fold()

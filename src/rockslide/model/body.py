@@ -118,10 +118,11 @@ class Site:
         """
         face = self._row(self.body)
         rows = [face, face.copy(), face.copy()]
-        if self.body.kind == LINE:
-            for i, s in ((1, self.body.lo), (2, self.body.hi)):
+        body = self.body
+        if isinstance(body, Line):
+            for i, s in ((1, body.lo), (2, body.hi)):
                 if math.isfinite(s):
-                    rows[i] = self._row(self.body.corner(s))
+                    rows[i] = self._row(body.corner(s))
         return np.array(rows[:NFEAT])
 
 
@@ -228,17 +229,17 @@ class Model:
         if "b" in self.params and "h" in self.params:
             b, h = self.params["b"], self.params["h"]
             return np.array([(-b, -h), (b, -h), (b, h), (-b, h)], dtype=float)
-        pts = []
+        corners: list[tuple[float, float]] = []
         for site in self.sites:
             body = site.body
-            if body.kind == LINE and math.isfinite(body.lo) and math.isfinite(body.hi):
-                pts += [(c.x, c.y) for c in (body.corner(body.lo), body.corner(body.hi))]
-            elif body.kind == ARC:
-                pts += [(body.cx + body.r * math.cos(a), body.cy + body.r * math.sin(a)) for a in np.linspace(0, 2 * math.pi, 16)]
-            else:
-                pts.append((body.x, body.y))
-        pts += [(x, -y) for x, y in pts]
-        pts = np.array(pts, dtype=float)
+            if isinstance(body, Line) and math.isfinite(body.lo) and math.isfinite(body.hi):
+                corners += [(c.x, c.y) for c in (body.corner(body.lo), body.corner(body.hi))]
+            elif isinstance(body, Arc):
+                corners += [(body.cx + body.r * math.cos(a), body.cy + body.r * math.sin(a)) for a in np.linspace(0, 2 * math.pi, 16)]
+            elif isinstance(body, Point):
+                corners.append((body.x, body.y))
+        corners += [(x, -y) for x, y in corners]
+        pts = np.array(corners, dtype=float)
         # convex hull (monotone chain)
         order = sorted(map(tuple, pts))
 
@@ -261,7 +262,9 @@ class Model:
         return y
 
     def describe(self) -> dict:
-        d = {"preset": self.name, "slide": self.slide, "impact": self.impact.spec(), "pivot": self.pivot,
+        impact = self.impact
+        assert isinstance(impact, ImpactLaw)  # parsed when made
+        d = {"preset": self.name, "slide": self.slide, "impact": impact.spec(), "pivot": self.pivot,
              "overturn": self.overturn, "fall_angle": self.fall_angle}  # fmt: skip
         d.update({"M": self.body.M, "I": self.body.I, "mu": self.mu, "mu0": self.mu0, "g": self.g})
         d.update(self.params)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import functools
 import inspect
 import math
+from collections.abc import Callable
 
 from ..errors import ParameterError, check_finite, check_positive
 from .body import Body, Model, Site
@@ -93,7 +94,7 @@ def rounded_block(
     )  # fmt: skip
 
 
-PRESETS = {"nozaki2009": nozaki2009, "housner-block": housner_block, "rounded-block": rounded_block}
+PRESETS: dict[str, Callable[..., Model]] = {"nozaki2009": nozaki2009, "housner-block": housner_block, "rounded-block": rounded_block}
 
 
 def preset(name: str, slide: bool = True, **overrides) -> Model:

@@ -212,11 +212,12 @@ def _islands(rows, amps) -> list:
 
     A failed run is no class: it is no island, and it ends one.
     """
-    islands = []
+    islands: list[list[float]] = []
     io = _first(rows, _overturns)
     if io is None:
         return islands
-    start = end = None
+    start: float | None = None
+    end = 0.0
     for j in range(io + 1, len(amps)):
         if rows[j]["class"] in ("rest", "rocking"):
             start = amps[j] if start is None else start

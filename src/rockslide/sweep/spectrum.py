@@ -32,7 +32,7 @@ def rocking_parameters(model) -> tuple[float, float]:
 
     _, S = model.pack()
     X0, Y0 = model.rest
-    best = None
+    best: tuple[float, float] | None = None
     for k in range(len(model.sites)):
         _, s1, _, _, _ = closest_contact(S[k, 0], X0, Y0, 0.0)
         px, py, _, _ = body_point(S[k, 0], X0, Y0, 0.0, s1)
@@ -40,6 +40,7 @@ def rocking_parameters(model) -> tuple[float, float]:
         R = math.hypot(px - X0, py - Y0)
         if best is None or alpha < best[1]:
             best = (R, alpha)
+    assert best is not None  # a model has sites
     R, alpha = best
     M, I = model.body.M, model.body.I
     return math.sqrt(M * model.g * R / (I + M * R * R)), alpha
