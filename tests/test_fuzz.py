@@ -77,7 +77,7 @@ def _check(code, out, err, argv):
         assert out.strip().startswith("{") and "NaN" not in out and "Infinity" not in out, (argv, out)
 
 
-@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=300, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
 @given(simulate_args())
 def test_random_command_lines_end_cleanly(argv):
     code, out, err = _run(argv)
@@ -114,7 +114,7 @@ def case_dir(tmp_path_factory):
     return tmp_path_factory.mktemp("cases")
 
 
-@settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
+@settings(max_examples=200, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
 @given(text=case_files())
 def test_random_case_files_end_cleanly(text, case_dir):
     path = case_dir / "case.toml"

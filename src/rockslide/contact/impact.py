@@ -28,7 +28,7 @@ import numpy as np
 from .._jit import njit
 from ..errors import ParameterError, check_range
 from .geometry import body_point, closest_contact, nearest_feature
-from .impact_kernels import GAP_CLOSE, LAW_NEWTON, LAW_RATIO, LAW_STICK, V_TOL, kinetic
+from .impact_kernels import GAP_CLOSE, LAW_NEWTON, LAW_RATIO, LAW_STICK, RATIO_ROUNDOFF, V_TOL, kinetic
 
 
 @dataclass(frozen=True)
@@ -196,7 +196,10 @@ class Ratio(ImpactLaw):
 
     The velocity of G follows from rotation about the new contact point.  An
     impact caused by the sliding translation, or one from free flight, has
-    no such ratio and follows :class:`Housner`.
+    no such ratio and follows :class:`Housner`.  Impacts never add energy:
+    where ``eta`` would (the new contact point farther from G than the old,
+    or a sliding pivot whose translation the ratio does not see), the ratio
+    is capped at the value that keeps the kinetic energy.
     """
 
     eta: float = 1.0
@@ -216,7 +219,13 @@ class Ratio(ImpactLaw):
             return _plastic(qd, Mdiag, frames, j, sticking_impact(qd, r_new, Mdiag))
         w = self.eta * qd[2]
         # v_G = w k x (r_G - r_c) = w k x (-r_new)
-        return _plastic(qd, Mdiag, frames, j, np.array([w * r_new[1], -w * r_new[0], w]))
+        v = np.array([w * r_new[1], -w * r_new[0], w])
+        T_before, T_after = kinetic(qd, Mdiag), kinetic(v, Mdiag)
+        if T_after > T_before * (1.0 + RATIO_ROUNDOFF):
+            # impacts never add energy: the ratio is capped where it would (the new pivot
+            # farther from G than the old, or a sliding pivot's translation)
+            v *= math.sqrt(T_before / T_after)
+        return _plastic(qd, Mdiag, frames, j, v)
 
     def spec(self) -> str:
         return f"ratio:{self.eta:g}"

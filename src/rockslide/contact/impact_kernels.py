@@ -29,6 +29,9 @@ V_TOL = 1e-9
 GAP_CLOSE = 1e-9
 #: an approach slower than this (m/s) is plastic: its bounce would rise less than 1e-13 m
 V_PLASTIC = 1e-6
+#: a ratio impact is capped only where it adds more than this fraction of the kinetic energy
+#: (a lossless switch between sites at the same distance from G is left to round-off)
+RATIO_ROUNDOFF = 1e-12
 
 # law codes
 LAW_STICK = 0  # plastic sticking impact about the new site (Housner)
@@ -233,6 +236,12 @@ def ratio_law(eta, qd, Md, fr, j, pivot, out):
     v[0] = w * ry
     v[1] = -w * rx
     v[2] = w
+    T_before, T_after = kinetic(qd, Md), kinetic(v, Md)
+    if T_after > T_before * (1.0 + RATIO_ROUNDOFF):
+        # impacts never add energy: the ratio capped (see impact.Ratio)
+        c = math.sqrt(T_before / T_after)
+        for m in range(3):
+            v[m] *= c
     plastic_outcome(qd, Md, fr, j, v, out)
 
 

@@ -331,10 +331,12 @@ def event_values(cs, sig, feat, y, aX, aY, P, S, enabled, g, ydot, lam, wk):
                 g[EV_FRIC + k] = -sig[k] * slip_velocity(site, y, k)
             g[EV_FACE + k] = face_margin(S, k, feat[k], y)
         if mode == FLIGHT:
+            # G beyond the point of a site that last touched (its contact parameter rests
+            # while the site is open): the nearest point of a face would wander along
+            # an inclined face as the body rises, and say nothing of where it lands
             worst = -math.inf
             for k in range(NSITE):
-                f, _, s1, _, _, _ = nearest_feature(S, k, y[0], y[1], y[2])
-                px, _, _, _ = body_point(S[k, f], y[0], y[1], y[2], s1)
+                px, _, _, _ = body_point(S[k, feat[k]], y[0], y[1], y[2], y[s_index(k)])
                 worst = max(worst, P[P_SIDE0 + k] * (y[0] - px))
             g[EV_OVERTURN] = worst
         elif pivot >= 0:

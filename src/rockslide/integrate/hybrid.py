@@ -68,6 +68,9 @@ LOG_ROWS = 512
 #: invariants of a run: a unilateral contact pulling, or friction beyond its
 #: cone, by this fraction of M g (an open site below the base: PEN_TOL)
 FORCE_TOL = 1e-8
+#: a run whose energy balance is off by more than this (relative to the energy exchanged) failed;
+#: ordinary runs stay below 2e-6 (the full study's 46,000 runs)
+ENERGY_TOL = 1e-3
 
 
 ENGINES = ("compiled", "python")
@@ -453,6 +456,12 @@ class _Run:
             return f"A unilateral contact pulled with {s[kn.ST_PULL]:.3g} N at t = {s[kn.ST_T_PULL]:.9g} s."
         if s[kn.ST_CONE] > FORCE_TOL * Mg:
             return f"Friction exceeded its static limit by {s[kn.ST_CONE]:.3g} N at t = {s[kn.ST_T_CONE]:.9g} s."
+        residual = energy_residual(s)
+        if residual > ENERGY_TOL:
+            return (
+                f"The energy balance is off by {residual:.3g} of the energy exchanged (at most {ENERGY_TOL:g} allowed): "
+                "the steps did not resolve the motion (an excitation too fast for the model, or a chatter of impacts)."
+            )
         return None
 
     def initial(self, theta0, omega0):
@@ -470,8 +479,13 @@ class _Run:
         y[0] = px + c * dx - s * dy
         y[1] = py + s * dx + c * dy
         y[2] = theta0
-        gap = closest_contact(row, y[0], y[1], y[2])[0]
-        y[1] -= gap
+        # down onto the base: on a curved base (or body) the contact point moves with the tilt, and
+        # each vertical correction moves it a little again (it converges to round-off in a few steps)
+        for _ in range(50):
+            gap = closest_contact(row, y[0], y[1], y[2])[0]
+            y[1] -= gap
+            if abs(gap) < 1e-15:
+                break
         _, s1, _, _, _ = closest_contact(row, y[0], y[1], y[2])
         cx, cy, _, _ = body_point(row, y[0], y[1], y[2], s1)
         y[NQ] = -omega0 * (y[1] - cy)
@@ -563,6 +577,13 @@ class _Run:
             self.touch_arm[j] = len(self.impact_times) > n_impacts or new.cs[j] != OPEN
             return new, y
         raise AssertionError(f"unknown event {k}")
+
+
+def energy_residual(stats) -> float:
+    """The largest deviation of ``T + V - W + D_f + D_i`` from its start, relative to the
+    largest energy exchanged (1 J where nothing moved)."""
+    scale = stats[kn.ST_ESCALE]
+    return float(stats[kn.ST_EDEV] / (scale if scale > 0 else 1.0))
 
 
 #: breakpoints closer than this on average (s) bound the adaptive steps: see _adaptive_for
@@ -678,7 +699,6 @@ def simulate(
         "t_static_limit": run.t_static_limit,
         "max_penetration": max(0.0, float(st[kn.ST_PEN])),
         "slip_distance": float(run.y_last[ISLIP]),
-        # relative to the largest energy exchanged (1 J where nothing moved)
-        "energy_residual": float(st[kn.ST_EDEV] / (st[kn.ST_ESCALE] if st[kn.ST_ESCALE] > 0 else 1.0)),
+        "energy_residual": energy_residual(st),
     }
     return Result(status, message, t_end, series, run.events, stats, model, exc, solver)

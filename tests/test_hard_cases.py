@@ -1,0 +1,77 @@
+"""Numerically hard cases: each ends in a defined state with a message.
+
+Never a hang, never a silently wrong answer: impacts accumulating in
+finite time, a base falling faster than gravity, a discontinuous
+excitation, stick and slip limits equal, an excitation too fast for the
+model, a tilted start on a curved contact.
+"""
+
+import numpy as np
+import pytest
+
+import rockslide as rs
+from rockslide.sweep.spectrum import rocking_parameters
+
+
+def test_impacts_accumulating_in_finite_time_end_seated():
+    # Newton restitution 0.5: each rocking impact halves the approach; the impact
+    # times accumulate (a Zeno series) and the block comes to rest on both sites
+    block = rs.preset("housner-block", impact="newton:0.5")
+    res = rs.simulate(block, rs.Sine(0.0, 1.0), 4.0, theta0=0.2)
+    assert res.status == "completed"
+    n = sum(e.kind == "impact" for e in res.events)
+    assert 3 <= n < 500
+    assert res.series["state"][-1] == "seated"
+    assert abs(res.series["theta"][-1]) < 1e-9 and abs(res.series["thetad"][-1]) < 1e-9
+    assert res.stats["n_steps"] < 20_000
+
+
+@pytest.mark.parametrize("pivot", ["free-flight", None])
+def test_a_base_falling_faster_than_gravity_throws_the_body_into_flight(pivot):
+    t = np.linspace(0.0, 5.0, 501)
+    falling = rs.Record(t, 0.0 * t, -20.0 + 0.0 * t)  # a_Y = -20 m/s^2 < -g
+    model = rs.preset("housner-block") if pivot is None else rs.preset("nozaki2009", pivot=pivot)
+    res = rs.simulate(model, falling, 2.0)
+    # it floats up from the base, untilted: flight to the end, never "overturned"
+    assert res.status == "completed", res.message
+    assert [e.kind for e in res.events] == ["lift-off"] and res.events[0].t == 0.0
+    assert res.summary()["max_abs_theta"] == 0.0
+    # relative to the base it rises at 20 - g: Y(t) = Y0 + (20 - g) t^2 / 2
+    s = res.series
+    assert s["Y"][-1] - s["Y"][0] == pytest.approx(0.5 * (20.0 - model.g) * 2.0**2, rel=1e-9)
+
+
+def test_a_discontinuous_excitation_is_stepped_across_its_jumps():
+    block = rs.preset("housner-block")
+    alpha = rocking_parameters(block)[1]
+    # a rectangular pulse above the uplift level g tan(alpha): rocking starts at t = 0
+    res = rs.simulate(block, rs.Pulse("rectangular", 1.5 * block.g * np.tan(alpha), duration=0.3), 3.0)
+    assert res.status in ("completed", "overturned")
+    assert res.events[0].kind == "uplift" and res.events[0].t == pytest.approx(0.0, abs=1e-12)
+    assert res.stats["max_constraint_residual"] < 1e-10
+
+
+def test_stick_and_slip_limits_equal_switch_cleanly():
+    model = rs.preset("nozaki2009", mu=0.4, mu0=0.4)
+    res = rs.simulate(model, rs.Sine(11.0, 1.2), 10.0)
+    assert res.status in ("completed", "overturned"), res.message
+    assert res.stats["energy_residual"] < 1e-6
+
+
+def test_an_excitation_too_fast_for_the_model_fails_with_its_energy_balance():
+    # 2 kHz: thousands of micro-impacts the steps cannot resolve; the energy balance says so
+    res = rs.simulate(rs.preset("nozaki2009"), rs.Sine(11.0, 2e3), 1.0, save_dt=-1)
+    if res.status == "failed":
+        assert "energy balance" in res.message or "below the base" in res.message
+    else:
+        assert res.stats["energy_residual"] < 1e-3
+
+
+def test_a_tilted_start_on_a_curved_contact_touches_exactly():
+    # lines on arcs: the contact point moves as the body is tilted onto one site
+    model = rs.preset("nozaki2009", slide=False, impact="housner", pivot="free-flight", phi=0.3)
+    alpha = rocking_parameters(model)[1]
+    for theta0 in (0.5 * alpha, -0.5 * alpha, 0.2 * alpha):
+        res = rs.simulate(model, rs.Sine(0.0, 1.0), 1.0, theta0=theta0)
+        assert res.status == "completed", res.message
+        assert res.stats["max_penetration"] < 1e-12
