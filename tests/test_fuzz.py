@@ -114,7 +114,9 @@ def case_dir(tmp_path_factory):
     return tmp_path_factory.mktemp("cases")
 
 
-@settings(max_examples=200, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
+@settings(
+    max_examples=200, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture]
+)
 @given(text=case_files())
 def test_random_case_files_end_cleanly(text, case_dir):
     path = case_dir / "case.toml"
