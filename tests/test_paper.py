@@ -1,35 +1,45 @@
-"""The paper's reported outcomes (MODEL.md section 7), nozaki2009 preset."""
+"""The paper's reported outcomes (MODEL.md section 7), nozaki2009 preset.
 
+The claims are one table (:data:`rockslide.claims.CLAIMS`), the same that
+``report.md`` states: here those on the direct runs (the claims on the maps
+are checked on the quick study, ``tests/test_study.py``), then two facts
+behind them checked more tightly than the paper's words allow.
+"""
+
+import numpy as np
 import pytest
 
-import rockslide as rs
+from rockslide.claims import CLAIMS
+from rockslide.study import direct_runs
 
 
-def run(slide, f, A=11.0, **kw):
-    return rs.simulate(rs.preset("nozaki2009", slide=slide), rs.Sine(A, f), 10.0, **kw)
+@pytest.fixture(scope="module")
+def runs():
+    return direct_runs()
+
+
+@pytest.mark.parametrize("claim", [c for c in CLAIMS if c.needs == "runs"], ids=lambda c: c.key)
+def test_claim_on_the_direct_runs(claim, runs):
+    holds, said = claim.check(runs)
+    assert holds, said
+
+
+def test_every_claim_is_checked_somewhere():
+    assert {c.needs for c in CLAIMS} == {"runs", "maps"}
+    assert len({c.key for c in CLAIMS}) == len(CLAIMS) == 12
 
 
 @pytest.mark.parametrize("slide", [True, False])
-def test_low_frequency_both_overturn_near_one_second_without_slide(slide):
-    res = run(slide, 0.5)
+def test_at_half_a_hertz_nothing_slides_at_all(runs, slide):
+    res = runs[(slide, 0.5)]
     assert res.status == "overturned"
-    assert 0.85 <= res.t_overturn <= 1.15  # "around t = 1.0 s"
     assert res.t_first_slip is None and res.summary()["slip_distance"] == 0.0
 
 
-def test_high_frequency_no_slide_overturns_slide_keeps_rocking():
-    ns = run(False, 1.2)
-    sl = run(True, 1.2)
-    assert ns.status == "overturned" and ns.t_overturn < 10.0
-    assert sl.status == "completed" and sl.t_overturn is None
-    assert sl.summary()["rocked"]
-    # "the contact point slides markedly from about t = 0.5 s"
-    assert 0.4 <= sl.t_first_slip <= 0.65
-    assert sl.summary()["slip_distance"] > 0.1
-    # "from 0 s to 0.5 s the angular displacement in both cases is almost the same"
-    import numpy as np
-
-    # (in stick the two models are one: the same steps, the same states at the same times)
+def test_in_stick_the_two_models_are_one(runs):
+    # until the first slip the slide model sticks, and a sticking pivot is the no-slide
+    # model's: the same steps, the same states at the same times (not merely "almost the same")
+    ns, sl = runs[(False, 1.2)], runs[(True, 1.2)]
     t = np.intersect1d(ns.t[ns.t <= 0.5], sl.t[sl.t <= 0.5])
     assert len(t) >= 15 and t[-1] > 0.4
     th_ns = ns.theta[np.searchsorted(ns.t, t)]

@@ -10,8 +10,6 @@ import json
 import time
 from pathlib import Path
 
-import numpy as np
-
 from .errors import ParameterError
 from .excitation import Sine
 from .integrate import simulate
@@ -103,83 +101,10 @@ def _line(ok: bool, text: str) -> str:
 
 
 def paper_checks(runs, maps, tol):
-    """One line per reported outcome of the paper (MODEL.md section 7)."""
-    lines = []
-    ns05, sl05 = runs[(False, 0.5)], runs[(True, 0.5)]
-    ns12, sl12 = runs[(False, 1.2)], runs[(True, 1.2)]
-    s = sl05.summary()
-    lines.append(
-        _line(
-            not s["slipped"],
-            f"0.5 Hz, 11 m/s^2: no slide occurs even in the slide model (first slip: {s['t_first_slip']}, slip distance {s['slip_distance']:.3g} m).",
-        )
-    )
-    for name, r in (("without", ns05), ("with", sl05)):
-        t = r.t_overturn
-        lines.append(
-            _line(
-                t is not None and 0.8 <= t <= 1.2,
-                f"0.5 Hz: the body {name} slide overturns around t = 1.0 s (measured {t if t is None else round(t, 4)} s).",
-            )
-        )
-    t = ns12.t_overturn
-    lines.append(_line(t is not None and t < 10.0, f"1.2 Hz: the body without slide overturns (at {t if t is None else round(t, 4)} s)."))
-    s12 = sl12.summary()
-    lines.append(
-        _line(
-            not s12["overturned"] and s12["rocked"],
-            f"1.2 Hz: with slide the body keeps rocking for the whole 10 s (status {s12['status']}, max |theta| {s12['max_abs_theta']:.3f} rad).",
-        )
-    )
-    tf = s12["t_first_slip"]
-    lines.append(_line(tf is not None and 0.35 <= tf <= 0.7 and s12["slip_distance"] > 0.05,
-                       f"1.2 Hz: the contact point slides markedly from about t = 0.5 s (first slip {tf if tf is None else round(tf, 4)} s, slip distance {s12['slip_distance']:.3f} m)."))  # fmt: skip
-    tt = np.linspace(0.0, 0.5, 201)
-    d = float(np.max(np.abs(np.interp(tt, ns12.t, ns12.theta) - np.interp(tt, sl12.t, sl12.theta))))
-    lines.append(
-        _line(
-            d < 1e-3,
-            f"1.2 Hz: from 0 to 0.5 s the angular displacement is almost the same with and without slide (largest difference {d:.2e} rad).",
-        )
-    )
-    t_end = ns12.t_overturn or 10.0
-    m_ns = float(np.nanmax(np.abs(ns12.moment[ns12.t <= t_end])))
-    m_sl = float(np.nanmax(np.abs(sl12.moment[sl12.t <= t_end])))
-    lines.append(
-        _line(
-            m_ns > m_sl,
-            f"Fig. 5: the moment about G of the constraint force without slide exceeds that of the friction with slide (peak {m_ns / 1e3:.1f} vs {m_sl / 1e3:.1f} kN m over 0-{t_end:.2f} s).",
-        )
-    )
-    ns, sl = maps[("preset", False)], maps[("preset", True)]
-    th_ns = {t["frequency"]: t["overturning_threshold"] for t in ns.thresholds}
-    th_sl = {t["frequency"]: t["overturning_threshold"] for t in sl.thresholds}
-    big = 1e9
-    diffs = [(f, (th_sl[f] or big) - (th_ns[f] or big)) for f in th_ns]
-    # each threshold is the lowest amplitude at which overturning was seen (scanned at
-    # the tolerance): the two models are compared to that tolerance at every frequency
-    worst_f, worst = min(diffs, key=lambda x: x[1])
-    best_f, best = max(diffs, key=lambda x: x[1])
-    ok = worst >= -tol and best > 1.0
-    lines.append(_line(ok,
-                       f"Overturning needs a larger amplitude with slide than without: slide minus no-slide threshold is at least {worst:.3f} m/s^2 "
-                       f"(at {worst_f:g} Hz, allowed down to -{tol:g}) and at most {best:.2f} m/s^2 (at {best_f:g} Hz)."))  # fmt: skip
-    f_lo, f_hi = min(th_sl), max(th_sl)
-    a05 = sl.threshold(0.5) if any(abs(f - 0.5) < 1e-9 for f in th_sl) else None
-    a15 = th_sl[f_hi]
-    if a05 is not None:
-        lines.append(
-            _line(
-                a15 is not None and a15 > 2 * a05,
-                f"The overturning amplitude rises steeply with frequency: with slide {a15} m/s^2 at {f_hi:g} Hz against {a05} m/s^2 at 0.5 Hz (ratio {((a15 or big) / a05):.2f} > 2).",
-            )
-        )
-    for name, mp in (("without", ns), ("with", sl)):
-        t0 = next(t for t in mp.thresholds if abs(t["frequency"] - f_lo) < 1e-9)
-        r, o = t0["rocking_threshold"], t0["overturning_threshold"]
-        ok = r is not None and o is not None and (o - r) <= 0.05 * r
-        lines.append(_line(ok, f"At {f_lo:g} Hz ({name} slide) rocking and overturning thresholds nearly coincide ({r} and {o} m/s^2)."))
-    return lines
+    """One line per reported outcome of the paper: the table :data:`rockslide.claims.CLAIMS`."""
+    from .claims import CLAIMS
+
+    return [_line(*claim.check(runs, maps, tol)) for claim in CLAIMS]
 
 
 def _band(b) -> str:
