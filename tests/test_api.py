@@ -134,9 +134,26 @@ def test_augmented_system_is_inspectable():
     sl = rs.augmented_system(m, y, mode="slip", pivot="A", sigma=1.0)
     assert sl.matrix.shape == (8, 8)
     assert not np.allclose(sl.matrix, sl.matrix.T)  # friction folded in: not symmetric
-    assert sl.lam_t == pytest.approx(-m.mu * sl.lam_n)
+    # the contact force that the accelerations need (Newton-Euler about G), in the
+    # contact frame: its tangential part is mu times its normal part, against the slip
+    f_n, f_t, moment_gap = _contact_force_from_motion(m, sl.qdd, aY=0.0)
+    assert f_n > 0.0 and f_t == pytest.approx(-m.mu * f_n, rel=1e-9)
+    assert moment_gap < 1e-9 * m.body.M * m.g
     # the friction of the same instant enters the solve: rows of q'' balance it
     assert abs(st.lam_t) <= st.lam_n
+
+
+def _contact_force_from_motion(m, qdd, aY):
+    """Site A of nozaki2009 at rest: the contact force that ``M q''`` needs, as ``(f_n, f_t)``
+    along the face's normal and tangent, and how far the moment about G is from ``I theta''``."""
+    phi, x0, y0 = 0.5, 0.7, 1.2  # the preset's face at A: through (x0, -y0), tangent (cos phi, sin phi)
+    t = np.array([math.cos(phi), math.sin(phi)])
+    n = np.array([-t[1], t[0]])  # into the body
+    M, I, g = m.body.M, m.body.I, m.g
+    F = np.array([M * qdd[0], M * qdd[1] + M * (g + aY)])  # M a_G minus gravity and the d'Alembert force
+    r = np.array([x0, -y0])  # the contact point from G (s1 = 0, theta = 0)
+    moment_gap = abs(I * qdd[2] - (r[0] * F[1] - r[1] * F[0])) / max(1.0, abs(r[0]) + abs(r[1]))
+    return float(F @ n), float(F @ t), moment_gap
 
 
 def test_csv_export(tmp_path):
@@ -189,6 +206,8 @@ def test_augmented_system_and_the_integrator_share_one_solve_for_a_pulled_bilate
     _, lam = chooser.forces(ContactState.rocking(0, 1.0), y, 0.0)
     assert lam[0, 0] == pytest.approx(sl.lam_n, rel=1e-9)
     assert lam[0, 1] == pytest.approx(sl.lam_t, rel=1e-9)
-    # friction of a pulled bilateral pivot follows |lam_n| against the slip
-    assert sl.lam_t == pytest.approx(-m.mu * abs(sl.lam_n), rel=1e-9)
+    # friction of a pulled bilateral pivot follows |lam_n| against the slip: from the motion
+    f_n, f_t, moment_gap = _contact_force_from_motion(m, sl.qdd, aY=-2.0 * 9.81)
+    assert f_n < 0.0 and f_t == pytest.approx(-m.mu * abs(f_n), rel=1e-9)
+    assert moment_gap < 1e-9 * m.body.M * m.g
     np.testing.assert_allclose(sl.matrix @ sl.z, sl.rhs, atol=1e-6 * abs(sl.lam_n))

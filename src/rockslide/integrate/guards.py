@@ -17,9 +17,9 @@ from dataclasses import dataclass
 from ..errors import ParameterError
 
 #: the loops pause for a check at most this many steps (accepted and rejected) and events apart:
-#: a few tenths of a second of work, and a pause costs microseconds
-CHECK_STEPS = 20_000
-CHECK_EVENTS = 2_000
+#: some hundredths of a second of work, and a pause costs microseconds
+CHECK_STEPS = 5_000
+CHECK_EVENTS = 500
 #: defaults far beyond an ordinary run (a 10-s run takes hundreds of steps and
 #: tens of events; the paper's rk4 run at 1e-6 s, ten million steps)
 MAX_STEPS = 20_000_000
