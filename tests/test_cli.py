@@ -93,3 +93,11 @@ def test_map_bad_input_exits_2(args, needle, tmp_path):
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
     assert needle in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
     assert not (tmp_path / "m.parquet").exists()
+
+
+def test_a_record_with_non_finite_samples_is_named_by_its_file(tmp_path, capsys):
+    path = tmp_path / "motion.txt"
+    path.write_text("0 0\n0.01 nan\n0.02 1\n")
+    assert main(["simulate", "--record", str(path), "--json"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and str(path) in err[0] and "non-finite" in err[0]

@@ -306,8 +306,14 @@ class Record(Excitation):
         ay = None
         if vertical is not None:
             tv, av, _ = read_record(vertical, units=units if vertical_units is None else vertical_units, dt=dt)
+            if not (np.all(np.isfinite(tv)) and np.all(np.isfinite(av))):
+                raise ParameterError(f"record {vertical}", "non-finite samples", "finite times and values")
             ay = np.interp(t, tv, av, left=0.0, right=0.0)
-        rec = cls(t, ax, ay, name=name)
+        try:
+            rec = cls(t, ax, ay, name=name)
+        except ParameterError as exc:
+            # the samples' own checks, named by the file they came from
+            raise ParameterError(f"record {path}: {exc.name}", exc.value, exc.allowed) from None
         return rec if baseline is None else rec.baseline_corrected(baseline)
 
     def scaled(self, factor: float | None = None, pga: float | None = None) -> Record:
