@@ -198,18 +198,23 @@ def _dask_map(address, out, timeout="5"):
     return _map_cmd(out, "--quiet", "--scheduler", address, "--timeout", timeout)
 
 
+def _lose(victim, address, out):
+    """Run a Dask map, kill ``victim`` (a process of the cluster) once rows come: ``(status, stderr lines, seconds)``."""
+    proc = subprocess.Popen(_dask_map(address, out), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    _wait_rows(proc, out, 10)
+    victim.kill()
+    t0 = time.monotonic()
+    _, stderr = proc.communicate(timeout=120)
+    assert "Traceback" not in stderr
+    return proc.returncode, stderr.strip().splitlines(), time.monotonic() - t0
+
+
 def test_all_dask_workers_lost_ends_with_one_clean_error(tmp_path, dask_cluster):
     address, _, worker = dask_cluster
     out = tmp_path / "d.parquet"
-    proc = subprocess.Popen(_dask_map(address, out), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    _wait_rows(proc, out, 10)
-    worker.kill()
-    t0 = time.monotonic()
-    _, stderr = proc.communicate(timeout=120)
-    assert proc.returncode == 4
-    assert time.monotonic() - t0 < 60
-    lines = stderr.strip().splitlines()
-    assert len(lines) == 1 and "no worker for 5 s" in lines[0] and "Traceback" not in stderr
+    code, lines, seconds = _lose(worker, address, out)
+    assert code == 4 and seconds < 60
+    assert len(lines) == 1 and "no worker for 5 s" in lines[0]
     kept = _keys(out)
     assert len(kept) >= 10 and len(kept) == len(set(kept))
 
@@ -217,13 +222,9 @@ def test_all_dask_workers_lost_ends_with_one_clean_error(tmp_path, dask_cluster)
 def test_a_lost_dask_scheduler_ends_with_one_clean_error(tmp_path, dask_cluster):
     address, sched, _ = dask_cluster
     out = tmp_path / "d.parquet"
-    proc = subprocess.Popen(_dask_map(address, out), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    _wait_rows(proc, out, 10)
-    sched.kill()
-    _, stderr = proc.communicate(timeout=120)
-    assert proc.returncode == 4
-    lines = stderr.strip().splitlines()
-    assert len(lines) == 1 and "scheduler" in lines[0] and "Traceback" not in stderr
+    code, lines, _ = _lose(sched, address, out)
+    assert code == 4
+    assert len(lines) == 1 and "scheduler" in lines[0]
     assert len(_keys(out)) >= 10
 
 

@@ -37,12 +37,11 @@ def _float(name):
 
 
 def _whole(name):
+    number = _float(name)
+
     def conv(text):
-        try:
-            v = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} = {text!r} is not a number") from None
-        if not (math.isfinite(v) and v >= 1 and v == int(v)):
+        v = number(text)
+        if not (v >= 1 and v == int(v)):
             raise argparse.ArgumentTypeError(f"{name} = {text!r}: expected a whole number >= 1")
         return int(v)
 

@@ -666,8 +666,8 @@ def simulate(
     check_positive("xtol", xtol)
     exc_pack = exc.pack(duration)
     solver = _solver_from(method, rtol, dt, solver, exc_pack.breaks, duration)
-    guard = Guard.make(max_steps, max_events, max_wall, fixed_steps(duration, solver.dt))
     n_fixed = fixed_steps(duration, solver.dt)
+    guard = Guard.make(max_steps, max_events, max_wall, n_fixed)
     if n_fixed > guard.max_steps:
         # refused at once rather than stopped by the guard after hours
         raise ParameterError(
