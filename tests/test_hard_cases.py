@@ -75,3 +75,28 @@ def test_a_tilted_start_on_a_curved_contact_touches_exactly():
         res = rs.simulate(model, rs.Sine(0.0, 1.0), 1.0, theta0=theta0)
         assert res.status == "completed", res.message
         assert res.stats["max_penetration"] < 1e-12
+
+
+def test_a_finely_sampled_smooth_function_is_stepped_as_smooth():
+    # sampled every 1e-6 s: 3e6 kinks of the interpolant, artefacts of the sampling;
+    # the steps follow the function (a few hundred), and the result is the sine's
+    model = rs.preset("nozaki2009", slide=False)
+    ref = rs.simulate(model, rs.Sine(11.0, 0.5), 3.0)
+    res = rs.simulate(model, rs.Callable(lambda t: 11.0 * np.sin(np.pi * t), dt=1e-6), 3.0)
+    assert res.status == ref.status == "overturned"
+    assert res.t_overturn == pytest.approx(ref.t_overturn, abs=1e-9)
+    assert res.stats["n_steps"] < 5 * ref.stats["n_steps"]
+    packed = rs.Callable(lambda t: 11.0 * np.sin(np.pi * t), dt=1e-6).pack(3.0)
+    assert packed.breaks.size == 0 and packed.max_step == pytest.approx(1.0 / 8.0, rel=1e-3)  # 1/16 of the period
+
+
+def test_a_sampled_function_keeps_its_real_jumps():
+    pulse = rs.Callable(lambda t: np.where(t < 0.3, 15.0, 0.0), dt=1e-4)
+    packed = pulse.pack(3.0)
+    # the jump lies between two samples: both ends of that interval are kinks, no other sample
+    np.testing.assert_allclose(packed.breaks, [0.2999, 0.3], atol=1e-12)
+    block = rs.preset("housner-block")
+    a, b = rs.simulate(block, pulse, 3.0), rs.simulate(block, rs.Pulse("rectangular", 15.0, duration=0.3), 3.0)
+    assert a.status == b.status
+    assert [e.kind for e in a.events[:2]] == [e.kind for e in b.events[:2]]
+    assert a.events[1].t == pytest.approx(b.events[1].t, abs=1e-9)

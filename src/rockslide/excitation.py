@@ -143,9 +143,10 @@ class Sine(Excitation):
                 self.vertical_phase,
             ]
         )
-        fmax = max(self.frequency, self.vertical_frequency)
-        # a step never spans more than 1/16 of a period, so that the sign
-        # tests of the event functions see every excitation swing
+        # a step never spans more than 1/16 of a period, so that the sign tests of
+        # the event functions see every excitation swing; a vertical sine of zero
+        # amplitude does not vary, and its frequency holds no step
+        fmax = max(self.frequency, self.vertical_frequency if self.vertical_amplitude != 0.0 else 0.0)
         return Packed(SINE, par, np.zeros((3, 1)), 1.0 / (16.0 * fmax), np.zeros(0))
 
     def __call__(self, t):
@@ -372,8 +373,31 @@ def _cumtrapz(a, t):
     return out
 
 
-#: samples of a Callable over a run at most (each a breakpoint of the steps; 1.2 GB of table)
+#: samples of a Callable over a run at most (1.2 GB of table)
 MAX_SAMPLES = 50_000_000
+#: a sample of a Callable is a breakpoint where the slope jumps by more than this
+#: fraction of the peak acceleration per sample spacing
+KINK_TOL = 1e-3
+
+
+def _time_scales(t, components, dt):
+    """Breakpoints (the real kinks) and the largest step of a sampled function of time."""
+    kinks = np.zeros(t.size, dtype=bool)
+    shortest = math.inf
+    for a in components:
+        peak = float(np.max(np.abs(a))) if a.size else 0.0
+        if peak == 0.0:
+            continue
+        slope = np.diff(a) / np.diff(t)
+        kinks[1:-1] |= np.abs(np.diff(slope)) * dt > KINK_TOL * peak
+        # extrema: where a slope that moves the value (beyond round-off) changes sign
+        moving = np.abs(slope) * dt > 1e-12 * peak
+        sign = np.sign(slope[moving])
+        turns = t[1:][moving][1:][sign[1:] != sign[:-1]]
+        if turns.size >= 2:
+            shortest = min(shortest, float(np.min(np.diff(turns))))
+    max_step = math.inf if not math.isfinite(shortest) else max(shortest / 8.0, dt)
+    return t[kinks], max_step
 
 
 @dataclass(frozen=True)
@@ -411,6 +435,15 @@ class Callable(Excitation):
         return np.array(ax), np.array(ay)
 
     def pack(self, duration):
+        """Sampled every ``dt`` and interpolated linearly; the steps follow what the function does.
+
+        A sampled function has a kink at every sample, but those of a smooth
+        function are artefacts of the sampling: only the samples where the
+        slope jumps by more than ``KINK_TOL`` of the peak per sample are
+        breakpoints (the jumps of a pulse, say), and a step spans at most
+        1/8 of the shortest interval between two extrema (1/16 of a sine's
+        period, as :class:`Sine` has), never less than ``dt``.
+        """
         if duration / self.dt > MAX_SAMPLES:
             raise ParameterError(
                 "dt", self.dt, f"a sampling step giving at most {MAX_SAMPLES:,} samples over {duration:g} s "
@@ -419,7 +452,9 @@ class Callable(Excitation):
         n = max(2, int(math.ceil(duration / self.dt)) + 2)
         t = self.dt * np.arange(n)
         ax, ay = self._sample(t)
-        return Record(t, ax, ay).pack(duration)
+        packed = Record(t, ax, ay).pack(duration)
+        breaks, max_step = _time_scales(t, (ax, ay), self.dt)
+        return packed._replace(max_step=max_step, breaks=breaks)
 
     def __call__(self, t):
         t = np.asarray(t, dtype=float)
