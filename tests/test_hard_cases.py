@@ -100,3 +100,33 @@ def test_a_sampled_function_keeps_its_real_jumps():
     assert a.status == b.status
     assert [e.kind for e in a.events[:2]] == [e.kind for e in b.events[:2]]
     assert a.events[1].t == pytest.approx(b.events[1].t, abs=1e-9)
+
+
+def test_a_grazing_uplift_event_is_a_defined_outcome():
+    # the excitation's peak exactly at the uplift level g b / h: the uplift moment touches
+    # zero at the peak without crossing (a double root of the event function)
+    block = rs.preset("housner-block", mu0=2.0, mu=2.0)
+    level = block.g * 0.7 / 1.2
+    at = rs.simulate(block, rs.Sine(level, 1.0, phase=0.0), 3.0)
+    below = rs.simulate(block, rs.Sine(level * (1 - 1e-9), 1.0), 3.0)
+    above = rs.simulate(block, rs.Sine(level * (1 + 1e-4), 1.0), 3.0)
+    for res in (at, below, above):
+        assert res.status == "completed", res.message
+        assert res.stats["max_constraint_residual"] < 1e-10
+    assert not any(e.kind == "uplift" for e in below.events)
+    assert at.summary()["max_abs_theta"] < 1e-9  # at most a lift of round-off size
+    assert any(e.kind == "uplift" for e in above.events)
+
+
+def test_sliding_and_uplift_at_the_same_level_end_defined():
+    # mu0 = b/h: the seated block would start to slide and to rock at the same base
+    # acceleration: it lifts and slips at one instant (rocking-slip), slides on both
+    # sites later, and each of these switches meets the other's limit
+    block = rs.preset("housner-block", mu0=0.7 / 1.2, mu=0.7 / 1.2)
+    for A in (block.g * 0.7 / 1.2 * 1.02, 9.0, 12.0):
+        res = rs.simulate(block, rs.Sine(A, 1.0), 4.0)
+        assert res.status in ("completed", "overturned"), (A, res.message)
+        assert res.stats["max_constraint_residual"] < 1e-8
+        assert res.stats["energy_residual"] < 1e-6
+        kinds = {e.kind for e in res.events}
+        assert kinds & {"sliding", "uplift", "slip-onset"}, (A, kinds)
