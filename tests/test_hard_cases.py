@@ -130,3 +130,17 @@ def test_sliding_and_uplift_at_the_same_level_end_defined():
         assert res.stats["energy_residual"] < 1e-6
         kinds = {e.kind for e in res.events}
         assert kinds & {"sliding", "uplift", "slip-onset"}, (A, kinds)
+
+
+@pytest.mark.parametrize("engine", ["compiled", "python"])
+def test_a_nanosecond_spike_leaves_the_body_seated(engine):
+    # 20 m/s^2 for about a nanosecond: the body lifts by some 1e-17 rad and comes back.
+    # The lifted site touched without approaching; its gap is round-off, so its event is
+    # its approach: it closes again (a plastic impact) instead of sinking into the base
+    spike = rs.Record(np.array([0.0, 1e-9, 2e-9, 2.0]), np.array([0.0, 20.0, 0.0, 0.0]))
+    res = rs.simulate(rs.preset("nozaki2009"), spike, 2.0, engine=engine)
+    assert res.status == "completed", res.message
+    assert [e.kind for e in res.events] == ["uplift", "impact", "seated"]
+    assert res.events[1].t < 1e-8
+    assert res.summary()["max_abs_theta"] < 1e-15
+    assert res.series["state"][-1] == "seated"

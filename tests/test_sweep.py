@@ -71,7 +71,7 @@ def test_local_processes_and_dask_give_identical_results(serial_map):
         ex.close()
     from distributed import Client, LocalCluster
 
-    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None) as cl:
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address="127.0.0.1:0") as cl:
         with Client(cl) as client:
             dask = run_map(SPEC, scheduler=client)
             dask_addr = run_map(SPEC, scheduler=cl.scheduler_address)

@@ -36,11 +36,22 @@ import numpy as np
 
 from .._jit import njit
 from ..contact.friction import seated_slide_drive
-from ..contact.geometry import CORNER_HI, EXT_HI, EXT_LO, FACE, LINE, body_point, closest_contact, nearest_feature
+from ..contact.geometry import (
+    CORNER_HI,
+    EXT_HI,
+    EXT_LO,
+    FACE,
+    LINE,
+    body_point,
+    closest_contact,
+    material_velocity,
+    nearest_feature,
+)
 from ..dynamics.augmented import slip_velocity
 from ..dynamics.rates import accelerations
 from ..dynamics.state import (
     FLIGHT,
+    NQ,
     NSITE,
     OPEN,
     P_FALL_ANGLE,
@@ -278,6 +289,38 @@ def gap_value(S, k, y):
     """The event value of open site k: minus its gap (its nearest feature's)."""
     _, gap, _, _, _, _ = nearest_feature(S, k, y[0], y[1], y[2])
     return -gap
+
+
+@njit("Tuple((i8, f8, f8, f8))(f8[:, :, ::1], i8, f8[::1], i8)", cache=True)
+def site_kinematics(S, k, y, f):
+    """``(feature, gap, v_n, v_t)`` of site k at its nearest feature (``f < 0``) or at feature ``f``."""
+    if f < 0:
+        f, gap, s1, _, nx, ny = nearest_feature(S, k, y[0], y[1], y[2])
+    else:
+        gap, s1, _, nx, ny = closest_contact(S[k, f], y[0], y[1], y[2])
+    vx, vy = material_velocity(S[k, f], y[0], y[1], y[2], s1, y[NQ], y[NQ + 1], y[NQ + 2])
+    return f, gap, vx * nx + vy * ny, vx * ny - vy * nx
+
+
+@njit(cache=True)
+def grazing_value(S, k, y):
+    """The event value of open site k after it touched without approaching (``touch_arm`` False).
+
+    While it still touches (gap within ``GAP_ARM``) its gap is round-off and
+    says nothing: the event is its approach, ``-v_n``, which crosses zero
+    when the body turns back into the base.  Once it is clear of the base,
+    it is the gap's (:func:`gap_value`).
+    """
+    _, gap, vn, _ = site_kinematics(S, k, y, -1)
+    return -vn if gap <= GAP_ARM else -gap
+
+
+@njit(cache=True)
+def graze_values(cs, touch_arm, S, y, g):
+    """Replace the gap events of the open sites in ``touch_arm`` False by :func:`grazing_value`."""
+    for k in range(NSITE):
+        if cs[k] == OPEN and not touch_arm[k] and g[EV_GAP + k] != INACTIVE:
+            g[EV_GAP + k] = grazing_value(S, k, y)
 
 
 @njit(cache=True, _nrt=False)

@@ -54,6 +54,8 @@ from .events import (
     first_crossing_into,
     first_event,
     gap_value,
+    graze_values,
+    grazing_value,
 )  # fmt: skip
 
 # codes returned by advance
@@ -353,6 +355,8 @@ def _event_value(k, t, br, con, P, S, frc, wk, y, g, yd, lam):
     dense_eval(br.y0, br.K, br.Pd, h, (t - br.tsub[BR_T0]) / h, y)
     if EV_GAP <= k < EV_GAP + NSITE and con.cs[k - EV_GAP] == OPEN:
         # an impact's gap is geometry alone: no contact forces to solve
+        if not con.touch_arm[k - EV_GAP]:
+            return grazing_value(S, k - EV_GAP, y)
         return gap_value(S, k - EV_GAP, y)
     aX, aY = exc_eval(t, frc.kind, frc.par, frc.tab)
     event_values(con.cs, con.sig, con.feat, y, aX, aY, P, S, con.enabled, g, yd, lam, wk)
@@ -567,6 +571,7 @@ def advance(y, t, t_end, h, con, P, S, frc, tab, ctl, rec, br):
     energy_check(y, P, stats)
     aX, aY = exc_eval(t, ekind, epar, etab)
     pen, pull, cone = event_values(cs, sig, feat, y, aX, aY, P, S, enabled, g, yd, lam, wk)
+    graze_values(cs, con.touch_arm, S, y, g)
     # an event is armed once its value is seen strictly negative: here at the start
     for k in range(NEV):
         armed[k] = enabled[k] and g[k] < 0.0
@@ -677,11 +682,13 @@ def advance(y, t, t_end, h, con, P, S, frc, tab, ctl, rec, br):
                 dense_eval(y, K, Pd, h, th, ytmp)
                 aX, aY = exc_eval(t + th * h, ekind, epar, etab)
                 pen, pull, cone = event_values(cs, sig, feat, ytmp, aX, aY, P, S, enabled, g, yd, lam, wk)
+                graze_values(cs, con.touch_arm, S, ytmp, g)
                 ths[j] = abs(ytmp[2])
                 oms[j] = ytmp[NQ + 2]
             else:
                 aX, aY = exc_eval(tn, ekind, epar, etab)
                 pen, pull, cone = event_values(cs, sig, feat, ynew, aX, aY, P, S, enabled, g, yd, lam, wk)
+                graze_values(cs, con.touch_arm, S, ynew, g)
                 ths[j] = abs(ynew[2])
                 oms[j] = ynew[NQ + 2]
                 for m in range(NY):

@@ -44,9 +44,7 @@ from ..contact.geometry import (
     FACE,
     body_point,
     closest_contact,
-    material_velocity,
     n_params,
-    nearest_feature,
 )
 from ..contact.impact import contact_frames, frame_data
 from ..contact.impact_kernels import GAP_CLOSE, V_TOL, contact_row, kinetic
@@ -71,7 +69,7 @@ from ..dynamics.state import (
     s_index,
 )  # fmt: skip
 from ..excitation import exc_eval
-from .events import EV_SEAT_LIFT, EV_SEAT_SLIP, EV_UPLIFT, NEV, event_values
+from .events import EV_SEAT_LIFT, EV_SEAT_SLIP, EV_UPLIFT, NEV, event_values, site_kinematics
 from .kernel import mass_weighted_removal, project
 
 #: tolerance of the acceleration conditions, as a fraction of g
@@ -88,17 +86,6 @@ class Inconsistent(RuntimeError):
 CHOSEN, BELOW_BASE, NONE_CONSISTENT = 0, 1, 2
 #: step of the central difference of the gap rate (s)
 FD_TAU = 1e-6
-
-
-@njit("Tuple((i8, f8, f8, f8))(f8[:, :, ::1], i8, f8[::1], i8)", cache=True)
-def site_kinematics(S, k, y, f):
-    """``(feature, gap, v_n, v_t)`` of site k at its nearest feature (``f < 0``) or at feature ``f``."""
-    if f < 0:
-        f, gap, s1, _, nx, ny = nearest_feature(S, k, y[0], y[1], y[2])
-    else:
-        gap, s1, _, nx, ny = closest_contact(S[k, f], y[0], y[1], y[2])
-    vx, vy = material_velocity(S[k, f], y[0], y[1], y[2], s1, y[NQ], y[NQ + 1], y[NQ + 2])
-    return f, gap, vx * nx + vy * ny, vx * ny - vy * nx
 
 
 @njit(cache=True)
