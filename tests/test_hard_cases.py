@@ -144,3 +144,14 @@ def test_a_nanosecond_spike_leaves_the_body_seated(engine):
     assert res.events[1].t < 1e-8
     assert res.summary()["max_abs_theta"] < 1e-15
     assert res.series["state"][-1] == "seated"
+
+
+@pytest.mark.parametrize("engine", ["compiled", "python"])
+def test_a_chatter_of_sliding_impacts_ends_seated_not_below_the_base(engine):
+    # low friction and Newton restitution: the released block chatters on both sites
+    # (impacts, slip onsets and slip ends within microseconds) and comes to rest
+    block = rs.preset("rounded-block", mu0=0.2276, mu=0.1995, b=0.6305, h=1.0924, impact="newton:0.2")
+    res = rs.simulate(block, rs.Sine(0.0, 1.0), 3.0, theta0=0.35176, omega0=-0.39361, engine=engine)
+    assert res.status == "completed", res.message
+    assert res.stats["max_penetration"] < 1e-9
+    assert res.series["state"][-1] == "seated"
