@@ -101,3 +101,17 @@ def test_a_record_with_non_finite_samples_is_named_by_its_file(tmp_path, capsys)
     assert main(["simulate", "--record", str(path), "--json"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and str(path) in err[0] and "non-finite" in err[0]
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["map", "--fstep", "1e-6"],
+        ["spectrum", "--wstep", "1e-7"],
+    ],
+)
+def test_a_huge_sweep_needs_yes(argv, capsys, tmp_path):
+    assert main([*argv, "--quiet", "--out", str(tmp_path / "x.parquet")]) == 2
+    err = capsys.readouterr().err
+    assert "without --yes" in err and " h on " in err
+    assert not (tmp_path / "x.parquet").exists()

@@ -155,3 +155,26 @@ def test_a_chatter_of_sliding_impacts_ends_seated_not_below_the_base(engine):
     assert res.status == "completed", res.message
     assert res.stats["max_penetration"] < 1e-9
     assert res.series["state"][-1] == "seated"
+
+
+def test_an_overturned_start_is_asked_for_or_refused():
+    block = rs.preset("housner-block")
+    alpha = rocking_parameters(block)[1]
+    with pytest.raises(rs.ParameterError, match="overturned_start"):
+        rs.simulate(block, rs.Sine(0.0, 1.0), 1.0, theta0=1.1 * alpha)
+    res = rs.simulate(block, rs.Sine(0.0, 1.0), 1.0, theta0=1.1 * alpha, overturned_start=True)
+    assert res.status == "overturned" and res.t_overturn == 0.0 and res.t_end == 0.0
+    assert [(e.kind, e.site) for e in res.events] == [("overturn", "B")]
+    # inside the tipping angle the option changes nothing
+    a = rs.simulate(block, rs.Sine(0.0, 1.0), 1.0, theta0=0.5 * alpha)
+    b = rs.simulate(block, rs.Sine(0.0, 1.0), 1.0, theta0=0.5 * alpha, overturned_start=True)
+    assert [e.t for e in a.events] == [e.t for e in b.events]
+
+
+@pytest.mark.parametrize("engine", ["compiled", "python"])
+def test_a_pivot_pulling_from_the_first_instant_is_reported(engine):
+    # the paper's bilateral pivot under a base falling at 20 m/s^2 > g: the pivot pulls at once
+    t = np.linspace(0.0, 5.0, 501)
+    res = rs.simulate(rs.preset("nozaki2009"), rs.Record(t, 0.0 * t, -20.0 + 0.0 * t), 2.0, engine=engine)
+    assert res.summary()["t_first_negative_lam_n"] == 0.0
+    assert np.nanmin(res.series["lam_n"][res.series["t"] < 0.05]) < 0.0  # the saved forces say so too

@@ -83,6 +83,9 @@ def build_parser() -> _Parser:
     g.add_argument("--pulse-duration", type=_float("--pulse-duration"), help="length of a rectangular pulse, s")
     s.add_argument("--theta0", type=_float("--theta0"), default=0.0, help="initial tilt, rad")
     s.add_argument("--omega0", type=_float("--omega0"), default=0.0, help="initial angular velocity, rad/s")
+    s.add_argument(
+        "--overturned-start", action="store_true", help="a --theta0 beyond the tipping angle is overturned at t = 0 (else refused)"
+    )
     s.add_argument("--impact", help="housner, ratio:ETA or newton:E")
     s.add_argument("--pivot", choices=("free-flight", "bilateral"))
     s.add_argument("--overturn", choices=("static", "fall"), help="overturning criterion (default: the preset's, static)")
@@ -187,6 +190,13 @@ GRID_LIMIT = 100_000
 RUN_SECONDS = 0.006
 
 
+def _axis_count(lo, hi, step) -> int:
+    """Values of an axis ``lo, lo + step, ..., hi``, counted before it is made (0 if it is not one)."""
+    if not (step > 0 and hi >= lo):
+        return 0
+    return math.floor((hi - lo) / step + 1e-9) + 1
+
+
 def _check_size(args, n_runs: int) -> None:
     """Refuse a sweep above ``GRID_LIMIT`` runs unless ``--yes``, with its count and estimated time."""
     if n_runs > GRID_LIMIT and not args.yes:
@@ -233,7 +243,7 @@ def _simulate(args) -> int:
     res = simulate(
         model, excitation, duration, method=args.method, rtol=args.rtol, dt=args.dt, theta0=args.theta0,
         omega0=args.omega0, save_dt=None if series else -1.0, max_steps=args.max_steps, max_events=args.max_events,
-        max_wall=args.max_wall,
+        max_wall=args.max_wall, overturned_start=args.overturned_start,
     )  # fmt: skip
     if args.out:
         res.to_csv(args.out)
@@ -385,11 +395,8 @@ def _map(args) -> int:
     for name in ("fmin", "amin"):
         if not getattr(args, name) > 0:
             raise ParameterError(f"--{name}", getattr(args, name), "a number > 0 (frequencies and amplitudes of a map are positive)")
-    if args.fstep > 0 and args.astep > 0 and args.fmax >= args.fmin and args.amax >= args.amin:
-        # counted before the axes exist: a huge grid is refused before it takes the memory
-        n_f = math.floor((args.fmax - args.fmin) / args.fstep + 1e-9) + 1
-        n_a = math.floor((args.amax - args.amin) / args.astep + 1e-9) + 1
-        _check_size(args, n_f * n_a)
+    # counted before the axes exist: a huge grid is refused before it takes the memory
+    _check_size(args, _axis_count(args.fmin, args.fmax, args.fstep) * _axis_count(args.amin, args.amax, args.astep))
     spec = SweepSpec(
         args.preset, args.model == "slide", _overrides(args), axis(args.fmin, args.fmax, args.fstep, "--fmin/--fmax/--fstep"),
         axis(args.amin, args.amax, args.astep, "--amin/--amax/--astep"), tol=args.tol, duration=args.duration,
@@ -441,6 +448,9 @@ def _fragility(args) -> int:
     if args.plot is not None and not args.plot.lower().endswith((".png", ".svg")):
         raise ParameterError("--plot", args.plot, "a file name ending in .png or .svg")
     measure, levels = ("pga", args.pga) if args.pga is not None else ("scale", args.scale)
+    from .sweep.suite import record_files
+
+    _check_size(args, len(record_files(args.records)) * len(levels))
     progress = make_progress(quiet=args.quiet or args.json, stream=sys.stderr if args.json else sys.stdout)
     fit, runs = run_fragility(
         args.preset, args.records, levels, measure, slide=args.model == "slide", overrides=_overrides(args),
@@ -477,6 +487,7 @@ def _spectrum(args) -> int:
     if args.plot is not None and not args.plot.lower().endswith((".png", ".svg")):
         raise ParameterError("--plot", args.plot, "a file name ending in .png or .svg")
     overrides = _overrides(args)
+    _check_size(args, _axis_count(args.wmin, args.wmax, args.wstep) * _axis_count(args.amin, args.amax, args.astep))
     spec = SpectrumSpec(args.preset, args.model == "slide", overrides, args.pulse,
                         axis(args.wmin, args.wmax, args.wstep, "--wmin/--wmax/--wstep"),
                         axis(args.amin, args.amax, args.astep, "--amin/--amax/--astep"))  # fmt: skip

@@ -107,8 +107,12 @@ class _Run:
     def __init__(
         self, model, exc, duration, solver, save_dt, rocking_angle, omega_rest, xtol, engine="compiled", exc_pack=None,
         guard: Guard | None = None,
+        overturned_start: bool = False,
     ):  # fmt: skip
         self.engine = engine
+        #: a tilt beyond the tipping angle is an overturned start (else refused); its pivot site
+        self.overturned_start = overturned_start
+        self.start_beyond: int | None = None
         self.guard = guard if guard is not None else Guard.make(fixed_steps=fixed_steps(duration, solver.dt))
         self.model = model
         self.P, self.S = model.pack(rocking_angle)
@@ -160,6 +164,7 @@ class _Run:
         # two rows at a switch; with save_dt > 0 the steps depend on the rows)
         self.rec_step = kn.Recorder(self.rec.buf[: rows - lp.ROWS_RESERVED], save_dt, self.stats, self.rec.pos)
         self.stats[kn.ST_PEN] = self.stats[kn.ST_PULL] = self.stats[kn.ST_CONE] = -math.inf
+        self.stats[kn.ST_T_PULLED] = math.nan
         self.t_first_negative_lam_n: float | None = None
         self.t_static_limit: float | None = None
         self.impact_times: list[float] = []
@@ -271,6 +276,12 @@ class _Run:
         T0, V0 = kn.energy_terms(y, self.P)
         self.stats[kn.ST_E0], self.stats[kn.ST_V0] = T0 + V0, V0
         self.y_last = y
+        if self.start_beyond is not None:
+            # asked for: a start with G beyond the pivot is overturned at once
+            self.save(t, y, st)
+            self.log(t, "overturn", self.start_beyond)
+            self.flush()
+            return "overturned", _overturned(t) + " It started beyond its tipping angle.", t
         st = ContactState.seated() if st is None else st
         br = kn.Bracket(
             np.empty(NY), np.empty((len(self.tab.b), NY)), self.tab.Pd, np.empty((2, NEV)), np.empty(4),
@@ -497,7 +508,11 @@ class _Run:
         # G beyond the pivot: the body would start overturned
         px, _, _, _ = body_point(row, y[0], y[1], y[2], s1)
         if self.P[P_SIDE0 + k] * (y[0] - px) >= 0.0:
-            raise ParameterError("theta0", theta0, "a tilt inside the tipping angle (G still between the sites)")
+            if not self.overturned_start:
+                raise ParameterError(
+                    "theta0", theta0, "a tilt inside the tipping angle (G still between the sites), or overturned_start=True"
+                )
+            self.start_beyond = k
         return y, ContactState.rocking(k)
 
     def settle(self, st, y, t, closing=None):
@@ -579,6 +594,12 @@ class _Run:
         raise AssertionError(f"unknown event {k}")
 
 
+def _first_time(t, t_stat):
+    """The earlier of an event's time (``None``: never) and a statistics slot's (NaN: never)."""
+    times = [x for x in (t, None if math.isnan(t_stat) else float(t_stat)) if x is not None]
+    return min(times) if times else None
+
+
 def energy_residual(stats) -> float:
     """The largest deviation of ``T + V - W + D_f + D_i`` from its start, relative to the
     largest energy exchanged (1 J where nothing moved)."""
@@ -635,6 +656,7 @@ def simulate(
     max_steps: int | None = None,
     max_events: int | None = None,
     max_wall: float | None = None,
+    overturned_start: bool = False,
 ) -> Result:
     """Simulate the body on its shaking base for ``duration`` seconds.
 
@@ -657,6 +679,8 @@ def simulate(
     ``failed`` when it takes more steps (accepted and rejected), events or
     seconds of wall time (defaults in :mod:`rockslide.integrate.guards`,
     far beyond an ordinary run).
+    ``overturned_start``: a ``theta0`` beyond the tipping angle is a run
+    overturned at t = 0 (by default it is refused).
     """
     duration = check_positive("duration", duration)
     exc = as_excitation(excitation)
@@ -684,7 +708,7 @@ def simulate(
         raise ParameterError("engine", engine, "'compiled' or 'python'")
     elif engine == "compiled" and not compiled:
         raise ParameterError("engine", engine, f"'python' for the impact law {model.impact.spec()!r} (it has no compiled twin)")
-    run = _Run(model, exc, duration, solver, save_dt, rocking_angle, omega_rest, xtol, engine, exc_pack, guard)
+    run = _Run(model, exc, duration, solver, save_dt, rocking_angle, omega_rest, xtol, engine, exc_pack, guard, bool(overturned_start))
     status, message, t_end = run.run(theta0, omega0)
     rows = np.vstack(run.rows) if run.rows else np.zeros((0, kn.ROW_WIDTH))
     series = build_series(rows, model, run.P, run.S, run.exc_pack)
@@ -695,7 +719,7 @@ def simulate(
         "max_constraint_residual": st[kn.ST_RESIDUAL],
         "n_steps": st[kn.ST_STEPS],
         "n_rejected": st[kn.ST_REJECTED],
-        "t_first_negative_lam_n": run.t_first_negative_lam_n,
+        "t_first_negative_lam_n": _first_time(run.t_first_negative_lam_n, st[kn.ST_T_PULLED]),
         "t_static_limit": run.t_static_limit,
         "max_penetration": max(0.0, float(st[kn.ST_PEN])),
         "slip_distance": float(run.y_last[ISLIP]),

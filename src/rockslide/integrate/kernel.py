@@ -36,6 +36,7 @@ from ..dynamics.state import (
     P_I,
     P_M,
     STICK,
+    holds_pull,
     mode_of,
     s_index,
 )  # fmt: skip
@@ -44,6 +45,7 @@ from .events import (
     BRENT_MAX_ITER,
     BS_FB,
     EV_GAP,
+    EV_LAMN,
     NEV,
     arm_touching,
     brent_init,
@@ -66,9 +68,10 @@ STEP_FAILED = 3
 PAUSED = 4
 
 # stats slots
+# (ST_T_PULLED: the first start of a state whose bilateral pivot pulls from its first instant, NaN if none)
 (ST_MAX_THETA, ST_T_MAX_THETA, ST_RESIDUAL, ST_STEPS, ST_REJECTED, ST_PEN, ST_T_PEN, ST_PULL, ST_T_PULL,
- ST_CONE, ST_T_CONE, ST_E0, ST_V0, ST_EDEV, ST_ESCALE) = range(15)  # fmt: skip
-NSTATS = 15
+ ST_CONE, ST_T_CONE, ST_E0, ST_V0, ST_EDEV, ST_ESCALE, ST_T_PULLED) = range(16)  # fmt: skip
+NSTATS = 16
 #: breakpoints closer than this (s) to the current time are passed
 BREAK_TOL = 1e-12
 # step-size control: safety factor, bounds of the step's change, the error
@@ -572,6 +575,12 @@ def advance(y, t, t_end, h, con, P, S, frc, tab, ctl, rec, br):
     aX, aY = exc_eval(t, ekind, epar, etab)
     pen, pull, cone = event_values(cs, sig, feat, y, aX, aY, P, S, enabled, g, yd, lam, wk)
     graze_values(cs, con.touch_arm, S, y, g)
+    # a bilateral pivot pulling from the state's first instant: its lam_n event never
+    # crosses, so the start is noted here
+    if math.isnan(stats[ST_T_PULLED]):
+        for k in range(NSITE):
+            if cs[k] != OPEN and g[EV_LAMN + k] > 0.0 and holds_pull(P, cs, feat, k):
+                stats[ST_T_PULLED] = t
     # an event is armed once its value is seen strictly negative: here at the start
     for k in range(NEV):
         armed[k] = enabled[k] and g[k] < 0.0
