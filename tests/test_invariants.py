@@ -5,6 +5,7 @@ have kept the model's invariants, checked here on its saved states, not
 on the quantities the integrator tracks for itself:
 
 - the constraint residual below 1e-8;
+- no site below the base (its gap from the geometry of each saved pose);
 - no contact pulling: ``lam_n >= 0`` at every closed unilateral site
   (the free-flight pivot);
 - friction within its static cone while a pivot sticks (the slide model);
@@ -17,6 +18,7 @@ from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
 import rockslide as rs
+from rockslide.contact.geometry import nearest_feature
 
 STATUSES = {"completed", "overturned", "failed"}
 
@@ -70,6 +72,12 @@ def test_random_runs_keep_the_invariants(body, exc):
     s = res.series
     Mg = model.body.M * model.g
     assert res.stats["max_constraint_residual"] < 1e-8, what
+    # no site below the base: each site's gap from the geometry of the saved pose
+    _, S = model.pack()
+    for x, yg, th in zip(s["X"], s["Y"], s["theta"], strict=True):
+        for k in range(len(model.sites)):
+            gap = nearest_feature(S, k, float(x), float(yg), float(th))[1]
+            assert gap > -1e-8, (what, k, gap)
     assert res.stats["energy_residual"] < 1e-6, (what, res.stats["energy_residual"])
     for site in ("A", "B"):
         closed = _closed(res, site)
