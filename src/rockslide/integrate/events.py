@@ -303,29 +303,28 @@ def site_kinematics(S, k, y, f):
 
 
 @njit(cache=True)
-def grazing_value(S, k, y):
-    """The event value of open site k after it touched without approaching (``touch_arm`` False).
+def open_site_event(S, k, y, touch_arm):
+    """``(-gap, event value)`` of open site k.
 
-    While it still touches (gap within ``GAP_ARM``) its gap is round-off and
-    says nothing: the event is its approach, ``-v_n``, which crosses zero
-    when the body turns back into the base.  Once it is clear of the base,
-    it is the gap's (:func:`gap_value`).
+    A site in ``touch_arm`` (the usual case): the event is its gap
+    (:func:`gap_value`).  One that has just touched without approaching:
+    while it still touches (gap within ``GAP_ARM``) its gap is round-off and
+    says nothing, so the event is its approach, ``-v_n``, which crosses zero
+    when the body turns back into the base; once it is clear, the gap again.
     """
+    if touch_arm:
+        g = gap_value(S, k, y)
+        return g, g
     _, gap, vn, _ = site_kinematics(S, k, y, -1)
-    return -vn if gap <= GAP_ARM else -gap
-
-
-@njit(cache=True)
-def graze_values(cs, touch_arm, S, y, g):
-    """Replace the gap events of the open sites in ``touch_arm`` False by :func:`grazing_value`."""
-    for k in range(NSITE):
-        if cs[k] == OPEN and not touch_arm[k] and g[EV_GAP + k] != INACTIVE:
-            g[EV_GAP + k] = grazing_value(S, k, y)
+    return -gap, (-vn if gap <= GAP_ARM else -gap)
 
 
 @njit(cache=True, _nrt=False)
-def event_values(cs, sig, feat, y, aX, aY, P, S, enabled, g, ydot, lam, wk):
+def event_values(cs, sig, feat, y, aX, aY, P, S, enabled, touch_arm, g, ydot, lam, wk):
     """Fill ``g`` (NEV) for the state ``y``; ``ydot`` and ``lam`` get its rates and forces.
+
+    ``touch_arm``: per site, whether an open site's event is its gap (see
+    :func:`open_site_event`).
 
     ``wk``: work arrays (:func:`~rockslide.dynamics.reduced.new_work`).
 
@@ -357,8 +356,8 @@ def event_values(cs, sig, feat, y, aX, aY, P, S, enabled, g, ydot, lam, wk):
     else:
         for k in range(NSITE):
             if cs[k] == OPEN:
-                g[EV_GAP + k] = gap_value(S, k, y)
-                pen = max(pen, g[EV_GAP + k])
+                minus_gap, g[EV_GAP + k] = open_site_event(S, k, y, touch_arm[k])
+                pen = max(pen, minus_gap)
                 continue
             site = S[k, feat[k]]
             lam_n = lam[k, 0]

@@ -55,9 +55,7 @@ from .events import (
     event_values,
     first_crossing_into,
     first_event,
-    gap_value,
-    graze_values,
-    grazing_value,
+    open_site_event,
 )  # fmt: skip
 
 # codes returned by advance
@@ -358,11 +356,9 @@ def _event_value(k, t, br, con, P, S, frc, wk, y, g, yd, lam):
     dense_eval(br.y0, br.K, br.Pd, h, (t - br.tsub[BR_T0]) / h, y)
     if EV_GAP <= k < EV_GAP + NSITE and con.cs[k - EV_GAP] == OPEN:
         # an impact's gap is geometry alone: no contact forces to solve
-        if not con.touch_arm[k - EV_GAP]:
-            return grazing_value(S, k - EV_GAP, y)
-        return gap_value(S, k - EV_GAP, y)
+        return open_site_event(S, k - EV_GAP, y, con.touch_arm[k - EV_GAP])[1]
     aX, aY = exc_eval(t, frc.kind, frc.par, frc.tab)
-    event_values(con.cs, con.sig, con.feat, y, aX, aY, P, S, con.enabled, g, yd, lam, wk)
+    event_values(con.cs, con.sig, con.feat, y, aX, aY, P, S, con.enabled, con.touch_arm, g, yd, lam, wk)
     return g[k]
 
 
@@ -573,8 +569,7 @@ def advance(y, t, t_end, h, con, P, S, frc, tab, ctl, rec, br):
     # the energy balance and the event values at the start (the state after a switch)
     energy_check(y, P, stats)
     aX, aY = exc_eval(t, ekind, epar, etab)
-    pen, pull, cone = event_values(cs, sig, feat, y, aX, aY, P, S, enabled, g, yd, lam, wk)
-    graze_values(cs, con.touch_arm, S, y, g)
+    pen, pull, cone = event_values(cs, sig, feat, y, aX, aY, P, S, enabled, con.touch_arm, g, yd, lam, wk)
     # a bilateral pivot pulling from the state's first instant: its lam_n event never
     # crosses, so the start is noted here
     if math.isnan(stats[ST_T_PULLED]):
@@ -690,14 +685,12 @@ def advance(y, t, t_end, h, con, P, S, frc, tab, ctl, rec, br):
                 th = j / (n_sub + 1.0)
                 dense_eval(y, K, Pd, h, th, ytmp)
                 aX, aY = exc_eval(t + th * h, ekind, epar, etab)
-                pen, pull, cone = event_values(cs, sig, feat, ytmp, aX, aY, P, S, enabled, g, yd, lam, wk)
-                graze_values(cs, con.touch_arm, S, ytmp, g)
+                pen, pull, cone = event_values(cs, sig, feat, ytmp, aX, aY, P, S, enabled, con.touch_arm, g, yd, lam, wk)
                 ths[j] = abs(ytmp[2])
                 oms[j] = ytmp[NQ + 2]
             else:
                 aX, aY = exc_eval(tn, ekind, epar, etab)
-                pen, pull, cone = event_values(cs, sig, feat, ynew, aX, aY, P, S, enabled, g, yd, lam, wk)
-                graze_values(cs, con.touch_arm, S, ynew, g)
+                pen, pull, cone = event_values(cs, sig, feat, ynew, aX, aY, P, S, enabled, con.touch_arm, g, yd, lam, wk)
                 ths[j] = abs(ynew[2])
                 oms[j] = ynew[NQ + 2]
                 for m in range(NY):

@@ -145,7 +145,8 @@ def _consistent(cs, sig, feat, y, aX, aY, P, S, touching, rest, slide, acc_tol, 
     if mode == SEATED:
         enabled = np.ones(NEV, dtype=np.bool_)
         enabled[EV_SEAT_SLIP] = slide
-        event_values(cs, sig, feat, y, aX, aY, P, S, enabled, g, yd, lam, wk)
+        # (the seated body has no open site: every site's event would be its gap)
+        event_values(cs, sig, feat, y, aX, aY, P, S, enabled, np.ones(NSITE, dtype=np.bool_), g, yd, lam, wk)
         ok = g[EV_UPLIFT] < 0.0 and g[EV_UPLIFT + 1] < 0.0 and g[EV_SEAT_LIFT] < 0.0
         return ok and (not slide or g[EV_SEAT_SLIP] < 0.0)
     accelerations(cs, sig, feat, y, aX, aY, P, S, yd, lam, wk)
