@@ -266,17 +266,9 @@ def _simulate(args) -> int:
 
 def _json(obj) -> str:
     """Strict JSON: a non-finite number (an undefined value) is written as null."""
+    from .io.store import json_safe
 
-    def clean(v):
-        if isinstance(v, float) and not math.isfinite(v):
-            return None
-        if isinstance(v, dict):
-            return {k: clean(x) for k, x in v.items()}
-        if isinstance(v, (list, tuple)):
-            return [clean(x) for x in v]
-        return v
-
-    return json.dumps(clean(obj), allow_nan=False)
+    return json.dumps(json_safe(obj), allow_nan=False)
 
 
 def _excitation(args):

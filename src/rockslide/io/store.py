@@ -68,11 +68,17 @@ def read_meta(path: Path, option: str = "--out") -> dict | None:
     return data
 
 
-def _clean(v):
+def json_safe(v):
+    """``v`` for strict JSON: NumPy scalars as Python ones, a non-finite number (undefined) as ``None``,
+    through dicts, lists and tuples."""
+    if hasattr(v, "item") and getattr(v, "shape", None) == ():  # a NumPy scalar
+        v = v.item()
     if isinstance(v, float) and not math.isfinite(v):
         return None
-    if hasattr(v, "item"):
-        return v.item()
+    if isinstance(v, dict):
+        return {k: json_safe(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [json_safe(x) for x in v]
     return v
 
 
@@ -171,7 +177,7 @@ class RunStore:
         rows.extend(self._journal_rows())
         seen, out = set(), []
         for r in rows:
-            r = {k: _clean(v) for k, v in r.items()}
+            r = {k: json_safe(v) for k, v in r.items()}
             k = tuple(round(r[f], 9) if isinstance(r[f], float) else r[f] for f in self.key_fields)
             if k not in seen:
                 seen.add(k)
@@ -226,7 +232,7 @@ class RunStore:
         if self._journal is None:
             self._journal = open(self.path / JOURNAL, "a", encoding="utf-8")
         journal = self._journal
-        journal.write(json.dumps({k: _clean(v) for k, v in row.items()}) + "\n")
+        journal.write(json.dumps({k: json_safe(v) for k, v in row.items()}) + "\n")
         journal.flush()
         if time.monotonic() - self._last_sync > SYNC_EVERY:
             os.fsync(journal.fileno())
