@@ -291,7 +291,7 @@ def gap_value(S, k, y):
     return -gap
 
 
-@njit("Tuple((i8, f8, f8, f8))(f8[:, :, ::1], i8, f8[::1], i8)", cache=True)
+@njit("Tuple((i8, f8, f8, f8))(f8[:, :, ::1], i8, f8[::1], i8)", cache=True, _nrt=False)
 def site_kinematics(S, k, y, f):
     """``(feature, gap, v_n, v_t)`` of site k at its nearest feature (``f < 0``) or at feature ``f``."""
     if f < 0:
@@ -302,7 +302,7 @@ def site_kinematics(S, k, y, f):
     return f, gap, vx * nx + vy * ny, vx * ny - vy * nx
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def open_site_event(S, k, y, touch_arm):
     """``(-gap, event value)`` of open site k.
 

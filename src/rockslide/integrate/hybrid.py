@@ -287,10 +287,11 @@ class _Run:
             np.empty(NY), np.empty((len(self.tab.b), NY)), self.tab.Pd, np.empty((2, NEV)), np.empty(4),
             np.zeros(NEV, dtype=np.bool_), self.ctl.n_sub,
         )  # fmt: skip
+        sc = kn.new_scratch(len(self.tab.b), self.ctl.n_sub)
         if self.engine == "compiled":
-            status, message, t = self._run_compiled(y, st, br)
+            status, message, t = self._run_compiled(y, st, br, sc)
         else:
-            status, message, t = self._run_reference(y, st, br)
+            status, message, t = self._run_reference(y, st, br, sc)
         self.flush()
         if status != "failed":
             bad = self.broken_invariant()
@@ -299,7 +300,7 @@ class _Run:
         return status, message, t
 
     # --- the compiled loop -------------------------------------------------------
-    def _run_compiled(self, y, st: ContactState, br):
+    def _run_compiled(self, y, st: ContactState, br, sc):
         model = self.model
         law, plastic = model.impact.kernel(), model.impact.plastic().kernel()
         mu, mu0 = model.impact_friction
@@ -319,7 +320,9 @@ class _Run:
         y = y.copy()
         stopped = None
         while True:
-            code = lp.run_hybrid(y, con, self.P, self.S, self.frc, self.tab, self.ctl, self.rec, self.rec_step, br, settings, self.lg, pr)
+            code = lp.run_hybrid(
+                y, con, self.P, self.S, self.frc, self.tab, self.ctl, self.rec, self.rec_step, br, sc, settings, self.lg, pr
+            )
             self.t_now = t = float(lps[lp.LP_T])
             self.flush_log()
             if code == lp.PAUSE_ROWS:
@@ -377,7 +380,7 @@ class _Run:
         self.lg.pos[0] = 0
 
     # --- the reference loop --------------------------------------------------------
-    def _run_reference(self, y, st: ContactState, br):
+    def _run_reference(self, y, st: ContactState, br, sc):
         t = 0.0
         status = "completed"
         message = _completed()
@@ -404,7 +407,7 @@ class _Run:
                 event_budget = self.guard.event_budget(events)
             self.set_enabled(st)
             con = kn.Contact(st.cs, st.sig, st.feat, self.enabled, armed, self.touch_arm)
-            code, t, h = kn.advance(y, t, self.duration, h, con, self.P, self.S, self.frc, self.tab, self.ctl, self.rec_step, br)
+            code, t, h = kn.advance(y, t, self.duration, h, con, self.P, self.S, self.frc, self.tab, self.ctl, self.rec_step, br, sc)
             self.t_now = t
             if code == kn.REACHED_END:
                 break
@@ -423,7 +426,8 @@ class _Run:
                 message = _step_failed(t, st.name)
                 break
             # EVENT: the first root in the bracket and the state there
-            k, t_e, y_e = kn.locate_first(br, con, self.P, self.S, self.frc, self.xtol, self.stats)
+            y_e = np.empty(NY)
+            k, t_e = kn.locate_first(br, con, self.P, self.S, self.frc, self.xtol, self.stats, sc, y_e)
             events += 1
             self.y_last = y_e
             t = t_e

@@ -51,7 +51,6 @@ from .events import (
     brent_init,
     brent_propose,
     brent_result,
-    brent_start,
     event_values,
     first_crossing_into,
     first_event,
@@ -161,6 +160,53 @@ class Bracket(NamedTuple):
     tsub: np.ndarray
     mask: np.ndarray
     n_sub: int
+
+
+class Scratch(NamedTuple):
+    """Work arrays of :func:`advance` and :func:`locate_first`, made once per run by
+    :func:`new_scratch`: the kernels allocate nothing, so they run without reference counting.
+
+    ``K`` the stages; ``ytmp``, ``ynew``, ``yb`` states; ``yd``, ``yd_end``,
+    ``k0`` rates; ``lam`` forces; ``g``, ``g_start`` event values and ``G``
+    those at a step's samples (``ths``, ``oms``: ``|theta|`` and ``theta'``
+    there, ``inv``/``inv_start``: the invariants); ``arm``, ``mask``: the
+    sign test's; ``em``, ``em3``: the error estimates; ``roots``: the
+    located events; ``bst``: Brent's state; ``wk``: the rates' work arrays.
+    """
+
+    K: np.ndarray
+    ytmp: np.ndarray
+    ynew: np.ndarray
+    yb: np.ndarray
+    yd: np.ndarray
+    yd_end: np.ndarray
+    k0: np.ndarray
+    lam: np.ndarray
+    g: np.ndarray
+    g_start: np.ndarray
+    G: np.ndarray
+    ths: np.ndarray
+    oms: np.ndarray
+    inv: np.ndarray
+    inv_start: np.ndarray
+    arm: np.ndarray
+    mask: np.ndarray
+    em: np.ndarray
+    em3: np.ndarray
+    roots: np.ndarray
+    bst: np.ndarray
+    wk: tuple
+
+
+def new_scratch(n_stages: int, n_sub: int) -> Scratch:
+    """Work arrays for a tableau of ``n_stages`` stages and ``n_sub`` event samples inside a step."""
+    nsamp = n_sub + 2
+    e = np.empty
+    return Scratch(
+        e((n_stages, NY)), e(NY), e(NY), e(NY), e(NY), e(NY), e(NY), e((NSITE, 2)), e(NEV), e(NEV),
+        e((nsamp, NEV)), e(nsamp), e(nsamp), e((nsamp, 3)), e(3), np.zeros(NEV, dtype=np.bool_),
+        np.zeros(NEV, dtype=np.bool_), e(NERR), e(NERR), e(NEV), e(8), new_work(),
+    )  # fmt: skip
 
 
 # saved rows: [t, y (NY), cs (2), sig (2), feat (2)]
@@ -349,7 +395,7 @@ def dense_eval(y0, K, Pd, h, theta, out):
                 out[m] += h * w * K[i, m]
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _event_value(k, t, br, con, P, S, frc, wk, y, g, yd, lam):
     """Event ``k`` at time ``t`` of the bracketed step, on its dense output."""
     h = br.tsub[BR_H]
@@ -362,42 +408,38 @@ def _event_value(k, t, br, con, P, S, frc, wk, y, g, yd, lam):
     return g[k]
 
 
-@njit(cache=True)
-def locate_first(br, con, P, S, frc, xtol, stats):
-    """The first event of a bracketed step and the state there: ``(k, t_e, y_e)``.
+@njit(cache=True, _nrt=False)
+def locate_first(br, con, P, S, frc, xtol, stats, sc, y_e):
+    """The first event of a bracketed step and the state there (into ``y_e``): ``(k, t_e)``.
 
     Each crossing event of ``br.mask`` is located by Brent's method on the
     dense output (:func:`~rockslide.integrate.events.brent_propose`); the
     earliest root wins (:func:`~rockslide.integrate.events.first_event`).
     The state at the root is projected onto the constraints; the energy
     check and the running maxima take in the part of the step before it.
+    ``sc``: work arrays (:class:`Scratch`).
     """
-    wk = new_work()
-    y = np.empty(NY)
-    g = np.empty(NEV)
-    yd = np.empty(NY)
-    lam = np.empty((NSITE, 2))
-    roots = np.full(NEV, np.inf)
+    roots, bst = sc.roots, sc.bst
     for k in range(NEV):
+        roots[k] = math.inf
         if not br.mask[k]:
             continue
-        bst = brent_start(br.tsub[BR_TA], br.tsub[BR_TB], br.G[0, k], br.G[1, k])
+        brent_init(bst, br.tsub[BR_TA], br.tsub[BR_TB], br.G[0, k], br.G[1, k])
         for _ in range(BRENT_MAX_ITER):
             done, tk = brent_propose(bst, xtol)
             if done:
                 break
-            bst[BS_FB] = _event_value(k, tk, br, con, P, S, frc, wk, y, g, yd, lam)
+            bst[BS_FB] = _event_value(k, tk, br, con, P, S, frc, sc.wk, sc.ytmp, sc.g, sc.yd, sc.lam)
         roots[k] = brent_result(bst)
     k = first_event(roots, br.mask)
     t_e = roots[k]
     t0 = br.tsub[BR_T0]
     h = br.tsub[BR_H]
-    y_e = np.empty(NY)
     dense_eval(br.y0, br.K, br.Pd, h, (t_e - t0) / h, y_e)
-    project(con.cs, con.feat, y_e, P, S, wk)
+    project(con.cs, con.feat, y_e, P, S, sc.wk)
     energy_check(y_e, P, stats)
-    partial_step_stats(t0, h, br.y0, br.K, br.Pd, t_e, br.n_sub, stats)
-    return k, t_e, y_e
+    partial_step_stats(t0, h, br.y0, br.K, br.Pd, t_e, br.n_sub, stats, sc.ytmp, sc.yb, bst)
+    return k, t_e
 
 
 @njit(cache=True, _nrt=False)
@@ -431,12 +473,12 @@ def track_tilt(t0, h, y0, K, Pd, ta, tb, wa, wb, y, bst, stats):
     _track_theta(stats, abs(y[2]), tp)
 
 
-@njit(cache=True)
-def partial_step_stats(t0, h, y0, K, Pd, t_e, n_sub, stats):
-    """Add the part ``[t0, t_e]`` of an event's step to the running maxima (tilt, with its turning points)."""
-    y = np.empty(NY)
-    yp = np.empty(NY)
-    bst = np.empty(8)
+@njit(cache=True, _nrt=False)
+def partial_step_stats(t0, h, y0, K, Pd, t_e, n_sub, stats, y, yp, bst):
+    """Add the part ``[t0, t_e]`` of an event's step to the running maxima (tilt, with its turning points).
+
+    ``y``, ``yp`` (NY) and ``bst`` (8): scratch.
+    """
     ta = t0
     wa = y0[NQ + 2]
     for j in range(1, n_sub + 2):
@@ -506,27 +548,30 @@ def record_until(rec, br, t_e, cs, sig, feat, y):
 def _stages(i0, i1, t, h, y, K, A, c, cs, sig, feat, P, S, frc, ytmp, yd, lam, wk):
     """Stages ``i0 .. i1 - 1`` of a step from ``(t, y)`` into ``K``."""
     for i in range(i0, i1):
+        # stage by stage over the contiguous rows of K (the sums per component keep their order)
         for m in range(NY):
-            acc = y[m]
-            for j in range(i):
-                if A[i, j] != 0.0:
-                    acc += h * A[i, j] * K[j, m]
-            ytmp[m] = acc
+            ytmp[m] = y[m]
+        for j in range(i):
+            a = h * A[i, j]
+            if a != 0.0:
+                for m in range(NY):
+                    ytmp[m] += a * K[j, m]
         aX, aY = exc_eval(t + c[i] * h, frc.kind, frc.par, frc.tab)
         accelerations(cs, sig, feat, ytmp, aX, aY, P, S, yd, lam, wk)
         for m in range(NY):
             K[i, m] = yd[m]
 
 
-@njit(cache=True)
-def advance(y, t, t_end, h, con, P, S, frc, tab, ctl, rec, br):
+@njit(cache=True, _nrt=False)
+def advance(y, t, t_end, h, con, P, S, frc, tab, ctl, rec, br, sc):
     """Step the contact state ``con`` from ``(t, y)`` towards ``t_end``.
 
     Bundles: ``con`` the contact state and its event switches
     (:class:`Contact`), ``frc`` the excitation (:class:`Forcing`), ``tab``
     the tableau (:class:`Tableau`), ``ctl`` the step control
     (:class:`Control`), ``rec`` the recorder (:class:`Recorder`), ``br``
-    the event bracket filled on an event (:class:`Bracket`).
+    the event bracket filled on an event (:class:`Bracket`), ``sc`` its work
+    arrays (:class:`Scratch`).
 
     Accepted steps end with a projected state; one row ``[t, y, cs, sig,
     feat]`` is written to ``rec.buf`` per accepted step at most every
@@ -550,22 +595,10 @@ def advance(y, t, t_end, h, con, P, S, frc, tab, ctl, rec, br):
     n_sub = ctl.n_sub
     expo = 1.0 / (ctl.error_order + 1.0)
     ns = b.shape[0]
-    K = np.empty((ns, NY))
-    ytmp = np.empty(NY)
-    ynew = np.empty(NY)
-    yd = np.empty(NY)
-    yd_end = np.empty(NY)
-    lam = np.empty((NSITE, 2))
-    g = np.empty(NEV)
+    K, ytmp, ynew, yd, yd_end, lam, g = sc.K, sc.ytmp, sc.ynew, sc.yd, sc.yd_end, sc.lam, sc.g
+    G, ths, oms, inv, bst, wk = sc.G, sc.ths, sc.oms, sc.inv, sc.bst, sc.wk
+    arm_scratch, mask, g_start, inv_start, k0, em, em3 = sc.arm, sc.mask, sc.g_start, sc.inv_start, sc.k0, sc.em, sc.em3
     nsamp = n_sub + 2
-    G = np.empty((nsamp, NEV))
-    ths = np.empty(nsamp)
-    oms = np.empty(nsamp)
-    bst = np.empty(8)
-    arm_scratch = np.empty(NEV, dtype=np.bool_)
-    mask = np.empty(NEV, dtype=np.bool_)
-    inv = np.empty((nsamp, 3))
-    wk = new_work()
     # the energy balance and the event values at the start (the state after a switch)
     energy_check(y, P, stats)
     aX, aY = exc_eval(t, ekind, epar, etab)
@@ -580,11 +613,15 @@ def advance(y, t, t_end, h, con, P, S, frc, tab, ctl, rec, br):
     for k in range(NEV):
         armed[k] = enabled[k] and g[k] < 0.0
     arm_touching(cs, con.touch_arm, g, armed)
-    g_start = g.copy()
-    inv_start = np.array([pen, pull, cone])
+    for k in range(NEV):
+        g_start[k] = g[k]
+    inv_start[0] = pen
+    inv_start[1] = pull
+    inv_start[2] = cone
     # the event functions need the rates of the state they test: those at a
     # step's end are the first stage of the next step (explicit RK: c[0] = 0)
-    k0 = yd.copy()
+    for m in range(NY):
+        k0[m] = yd[m]
     if h < 0.0:
         # the first step after a switch.  Rocking on a pivot: after an impact the
         # released site comes down again within about 2 |theta'| / |theta''|; a
@@ -628,10 +665,11 @@ def advance(y, t, t_end, h, con, P, S, frc, tab, ctl, rec, br):
         # (np.int64: a literal 1 would compile _stages a second time)
         _stages(np.int64(1), n_step, t, h, y, K, A, c, cs, sig, feat, P, S, frc, ytmp, yd, lam, wk)
         for m in range(NY):
-            acc = y[m]
-            for i in range(n_step):
-                acc += h * b[i] * K[i, m]
-            ynew[m] = acc
+            ynew[m] = y[m]
+        for i in range(n_step):
+            hb = h * b[i]
+            for m in range(NY):
+                ynew[m] += hb * K[i, m]
         ok = True
         for m in range(NY):
             if not math.isfinite(ynew[m]):
@@ -639,17 +677,21 @@ def advance(y, t, t_end, h, con, P, S, frc, tab, ctl, rec, br):
         if ctl.adaptive:
             # RMS of the scaled estimate; with a second estimate e3, DOP853's
             # combination err5^2 / sqrt(err5^2 + 0.01 err3^2) (equal to err5 without it)
+            for m in range(NERR):
+                em[m] = 0.0
+                em3[m] = 0.0
+            for i in range(n_step):
+                ei = e[i]
+                e3i = e3[i]
+                for m in range(NERR):
+                    em[m] += ei * K[i, m]
+                    em3[m] += e3i * K[i, m]
             err5 = 0.0
             err3 = 0.0
             for m in range(NERR):
-                em = 0.0
-                em3 = 0.0
-                for i in range(n_step):
-                    em += e[i] * K[i, m]
-                    em3 += e3[i] * K[i, m]
-                sc = ctl.atol + ctl.rtol * max(abs(y[m]), abs(ynew[m]))
-                r = h * em / sc
-                r3 = h * em3 / sc
+                scale = ctl.atol + ctl.rtol * max(abs(y[m]), abs(ynew[m]))
+                r = h * em[m] / scale
+                r3 = h * em3[m] / scale
                 err5 += r * r
                 err3 += r3 * r3
             if err3 == 0.0:

@@ -335,11 +335,12 @@ def _set_enabled(con, P, pulled):
 
 
 @njit(cache=True)
-def run_hybrid(y, con, P, S, frc, tab, ctl, rec, rec_step, br, st, lg, pr):
+def run_hybrid(y, con, P, S, frc, tab, ctl, rec, rec_step, br, sc, st, lg, pr):
     """Run (or go on with) the hybrid motion from ``(lp[LP_T], y)`` in state ``con``.
 
     ``rec_step``: the recorder ``advance`` writes to, the same rows as
-    ``rec`` less ``ROWS_RESERVED``.  Returns ``END_*`` or ``PAUSE_*``;
+    ``rec`` less ``ROWS_RESERVED``; ``sc``: the kernels' work arrays
+    (:class:`~rockslide.integrate.kernel.Scratch`).  Returns ``END_*`` or ``PAUSE_*``;
     after a pause, empty the buffer (or check the guards and raise the
     budgets) and call again with the same arguments.
     """
@@ -364,7 +365,7 @@ def run_hybrid(y, con, P, S, frc, tab, ctl, rec, rec_step, br, st, lg, pr):
             lp[LP_H] = h
             return PAUSE_CHECK
         _set_enabled(con, P, lp[LP_PULLED] > 0.5)
-        code, t, h = kn.advance(y, t, st.duration, h, con, P, S, frc, tab, ctl, rec_step, br)
+        code, t, h = kn.advance(y, t, st.duration, h, con, P, S, frc, tab, ctl, rec_step, br, sc)
         lp[LP_T] = t
         lp[LP_H] = h
         if code == kn.REACHED_END:
@@ -380,9 +381,9 @@ def run_hybrid(y, con, P, S, frc, tab, ctl, rec, rec_step, br, st, lg, pr):
             mode, _ = mode_of(con.cs)
             _fail(pr, FAIL_STEP, t, -1, mode)
             return END_FAILED
-        k, t_e, y_e = kn.locate_first(br, con, P, S, frc, st.xtol, rec.stats)
+        y_e = pr.y_last
+        k, t_e = kn.locate_first(br, con, P, S, frc, st.xtol, rec.stats, sc, y_e)
         lp[LP_EVENTS] += 1.0
-        _copy(y_e, pr.y_last)
         t = t_e
         lp[LP_T] = t
         kn.record_until(rec, br, t_e, con.cs, con.sig, con.feat, y)
