@@ -51,7 +51,8 @@ def exc_eval(t, kind, par, tab):
     """Base acceleration ``(a_X, a_Y)`` at time ``t`` from a packed excitation."""
     if kind == SINE:
         ax = par[0] * math.sin(2.0 * math.pi * par[1] * t + par[2])
-        ay = par[3] * math.sin(2.0 * math.pi * par[4] * t + par[5])
+        # (most sines are horizontal only: no sine to evaluate for a zero vertical amplitude)
+        ay = 0.0 if par[3] == 0.0 else par[3] * math.sin(2.0 * math.pi * par[4] * t + par[5])
         return ax, ay
     if kind == PULSE:
         return pulse_eval(t, par), 0.0

@@ -46,8 +46,12 @@ NFEAT = 3
 @njit(cache=True, _nrt=False)
 def rotate(theta, x, y):
     """``A(theta) (x, y)``: body-frame vector expressed in the base frame."""
-    c = math.cos(theta)
-    s = math.sin(theta)
+    return turn(math.cos(theta), math.sin(theta), x, y)
+
+
+@njit(cache=True, inline="always", _nrt=False)
+def turn(c, s, x, y):
+    """``A (x, y)`` for ``A`` given by ``c = cos(theta)``, ``s = sin(theta)`` (one angle, many vectors)."""
     return c * x - s * y, s * x + c * y
 
 
@@ -95,6 +99,42 @@ def base_normal(site, s):
 
 
 @njit(cache=True, _nrt=False)
+def base_eval(site, s):
+    """:func:`profile_eval` of the base and :func:`base_normal` at ``s``, from one evaluation of the angle.
+
+    Returns ``(v, v', v'', n, n', n'')`` as 12 floats.
+    """
+    if int(site[BASE - 1]) != ARC:
+        vx, vy, dvx, dvy, ddvx, ddvy = profile_eval(site, BASE, s)
+        nx, ny, dnx, dny, ddnx, ddny = base_normal(site, s)
+        return vx, vy, dvx, dvy, ddvx, ddvy, nx, ny, dnx, dny, ddnx, ddny
+    c = math.cos(s)
+    sn = math.sin(s)
+    r = site[BASE + 2]
+    return site[BASE] + r * c, site[BASE + 1] + r * sn, -r * sn, r * c, -r * c, -r * sn, c, sn, -sn, c, -c, -sn
+
+
+@njit(cache=True, _nrt=False)
+def body_eval(site, s):
+    """:func:`profile_eval` of the body and :func:`body_tangent` at ``s``, from one evaluation of the angle.
+
+    Returns ``(u, u', u'', t, t', t'')`` as 12 floats (the tangent terms
+    are zero for a body ``POINT``, which has none).
+    """
+    kind = int(site[0])
+    if kind != ARC:
+        ux, uy, dux, duy, ddux, dduy = profile_eval(site, BODY, s)
+        if kind == POINT:
+            return ux, uy, dux, duy, ddux, dduy, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+        tx, ty, dtx, dty, ddtx, ddty = body_tangent(site, s)
+        return ux, uy, dux, duy, ddux, dduy, tx, ty, dtx, dty, ddtx, ddty
+    c = math.cos(s)
+    sn = math.sin(s)
+    r = site[BODY + 2]
+    return site[BODY] + r * c, site[BODY + 1] + r * sn, -r * sn, r * c, -r * c, -r * sn, -sn, c, -c, -sn, sn, -c
+
+
+@njit(cache=True, _nrt=False)
 def n_params(site):
     """Number of contact parameters of a site: 1 (body POINT) or 2."""
     return 1 if int(site[0]) == POINT else 2
@@ -117,8 +157,10 @@ def closest_contact(site, X, Y, theta):
     """
     bk = int(site[0])
     rk = int(site[7])
+    c = math.cos(theta)
+    sn = math.sin(theta)
     if bk == POINT:
-        px, py = rotate(theta, site[1], site[2])
+        px, py = turn(c, sn, site[1], site[2])
         px += X
         py += Y
         if rk == LINE:
@@ -133,9 +175,9 @@ def closest_contact(site, X, Y, theta):
     if bk == LINE:
         # body line on base arc: the nearest arc point is where the arc's
         # outward normal equals the line's inward normal
-        tx, ty = rotate(theta, site[3], site[4])
+        tx, ty = turn(c, sn, site[3], site[4])
         nx, ny = -ty, tx
-        px, py = rotate(theta, site[1], site[2])
+        px, py = turn(c, sn, site[1], site[2])
         px += X
         py += Y
         bx = site[8] + site[10] * nx
@@ -144,7 +186,7 @@ def closest_contact(site, X, Y, theta):
         s1 = (bx - px) * tx + (by - py) * ty
         return gap, s1, math.atan2(ny, nx), nx, ny
     # body arc (rounded corner) of radius R centred at cw
-    cx, cy = rotate(theta, site[1], site[2])
+    cx, cy = turn(c, sn, site[1], site[2])
     cx += X
     cy += Y
     R = site[3]
@@ -154,7 +196,7 @@ def closest_contact(site, X, Y, theta):
         dy = cy - site[9]
         gap = dx * nx + dy * ny - R
         # body point = cw - R n; in the body frame its direction is -A^T n
-        ux, uy = rotate(-theta, -nx, -ny)
+        ux, uy = turn(c, -sn, -nx, -ny)
         s2 = (cx - R * nx - site[8]) * site[10] + (cy - R * ny - site[9]) * site[11]
         return gap, math.atan2(uy, ux), s2, nx, ny
     dx = cx - site[8]
@@ -162,7 +204,7 @@ def closest_contact(site, X, Y, theta):
     d = math.hypot(dx, dy)
     nx = dx / d
     ny = dy / d
-    ux, uy = rotate(-theta, -nx, -ny)
+    ux, uy = turn(c, -sn, -nx, -ny)
     return d - R - site[10], math.atan2(uy, ux), math.atan2(ny, nx), nx, ny
 
 

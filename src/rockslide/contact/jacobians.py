@@ -30,7 +30,7 @@ import numpy as np
 
 from .._jit import njit
 from ..dynamics.state import NQ, NY
-from .geometry import BASE, BODY, POINT, base_normal, body_tangent, has_tangency, n_params, profile_eval
+from .geometry import POINT, base_eval, body_eval, has_tangency, n_params, turn
 
 
 @njit(cache=True, _nrt=False)
@@ -45,14 +45,17 @@ J_WIDTH = 7
 
 
 # explicit types: a constant argument would compile it once per value
-@njit("void(f8[::1], f8[::1], i8, f8[:, :, ::1], i8)", cache=True, _nrt=False)
+@njit("UniTuple(f8, 6)(f8[::1], f8[::1], i8, f8[:, :, ::1], i8)", cache=True, _nrt=False)
 def constraint_rows(site, y, i0, J, k):
     """Fill ``J[k]`` with ``Cq`` (nr x 3), ``Cs`` (nr x np), ``gamma`` and ``C`` of a closed site.
 
     The pose, the contact parameters ``(s1, s2)`` (at ``y[i0]``) and their
     rates are read from the state ``y``; for a body point ``s1`` is ignored
-    and ``Cs`` has the single column of ``s2``.  Nothing is sliced or
-    allocated (the hot loop calls this at every right-hand side).
+    and ``Cs`` has the single column of ``s2``.  Returns ``(nx, ny, B0, B1,
+    B2, gamma_roll)``: the base normal at the contact and the rolling row of
+    stick with its right-hand side (the same rotation and profile values
+    serve both).  Nothing is sliced or allocated (the hot loop calls this at
+    every right-hand side).
     """
     bk = int(site[0])
     rk = int(site[7])
@@ -64,11 +67,11 @@ def constraint_rows(site, y, i0, J, k):
     s2d = y[NQ + i0 + 1]
     c = math.cos(th)
     sn = math.sin(th)
-    ux, uy, dux, duy, ddux, dduy = profile_eval(site, BODY, s1)
-    vx, vy, dvx, dvy, ddvx, ddvy = profile_eval(site, BASE, s2)
-    Aux, Auy = c * ux - sn * uy, sn * ux + c * uy
-    Adux, Aduy = c * dux - sn * duy, sn * dux + c * duy
-    Addux, Adduy = c * ddux - sn * dduy, sn * ddux + c * dduy
+    ux, uy, dux, duy, ddux, dduy, tx, ty, dtx, dty, ddtx, ddty = body_eval(site, s1)
+    vx, vy, dvx, dvy, ddvx, ddvy, nx, ny, dnx, dny, ddnx, ddny = base_eval(site, s2)
+    Aux, Auy = turn(c, sn, ux, uy)
+    Adux, Aduy = turn(c, sn, dux, duy)
+    Addux, Adduy = turn(c, sn, ddux, dduy)
     # position rows
     J[k, 0, J_C] = y[0] + Aux - vx
     J[k, 1, J_C] = y[1] + Auy - vy
@@ -94,13 +97,11 @@ def constraint_rows(site, y, i0, J, k):
     J[k, 0, J_G] = -qx
     J[k, 1, J_G] = -qy
     if smooth and rk != POINT:
-        tx, ty, dtx, dty, ddtx, ddty = body_tangent(site, s1)
-        nx, ny, dnx, dny, ddnx, ddny = base_normal(site, s2)
-        Tx, Ty = c * tx - sn * ty, sn * tx + c * ty  # A t
+        Tx, Ty = turn(c, sn, tx, ty)  # A t
         TJx, TJy = -Ty, Tx  # A J t
-        Tsx, Tsy = c * dtx - sn * dty, sn * dtx + c * dty  # A t'
+        Tsx, Tsy = turn(c, sn, dtx, dty)  # A t'
         TsJx, TsJy = -Tsy, Tsx  # A J t'
-        Tssx, Tssy = c * ddtx - sn * ddty, sn * ddtx + c * ddty  # A t''
+        Tssx, Tssy = turn(c, sn, ddtx, ddty)  # A t''
         J[k, 2, J_C] = Tx * nx + Ty * ny
         J[k, 2, J_Q] = 0.0
         J[k, 2, J_Q + 1] = 0.0
@@ -116,31 +117,19 @@ def constraint_rows(site, y, i0, J, k):
             + s2d * s2d * (Tx * ddnx + Ty * ddny)
         )
         J[k, 2, J_G] = -quad
-
-
-@njit(cache=True, _nrt=False)
-def rolling_row(site, y, i0):
-    """Rolling row ``B`` of a sticking site and ``gamma_roll``: ``(B0, B1, B2, gamma_roll)``."""
-    th = y[2]
-    thd = y[NQ + 2]
-    c = math.cos(th)
-    sn = math.sin(th)
-    ux, uy, dux, duy, _, _ = profile_eval(site, BODY, y[i0])
-    Aux, Auy = c * ux - sn * uy, sn * ux + c * uy
-    Adux, Aduy = c * dux - sn * duy, sn * dux + c * duy
-    if int(site[0]) == POINT:
+    # the rolling row of stick: the common tangent t (n turned by -90 degrees) and its rate
+    if not smooth:
         Adux = 0.0
         Aduy = 0.0
-    nx, ny, dnx, dny, _, _ = base_normal(site, y[i0 + 1])
-    tx, ty = ny, -nx
-    dtx, dty = dny, -dnx
-    vx = y[NQ] - thd * Auy
-    vy = y[NQ + 1] + thd * Aux
+    rtx, rty = ny, -nx
+    drtx, drty = dny, -dnx
+    wvx = y[NQ] - thd * Auy
+    wvy = y[NQ + 1] + thd * Aux
     # d/dt of A J u = -thd A u + s1d A J du
-    wx = -thd * Aux - y[NQ + i0] * Aduy
-    wy = -thd * Auy + y[NQ + i0] * Adux
-    groll = -((dtx * vx + dty * vy) * y[NQ + i0 + 1] + (tx * wx + ty * wy) * thd)
-    return tx, ty, -tx * Auy + ty * Aux, groll
+    wx = -thd * Aux - s1d * Aduy
+    wy = -thd * Auy + s1d * Adux
+    groll = -((drtx * wvx + drty * wvy) * s2d + (rtx * wx + rty * wy) * thd)
+    return nx, ny, rtx, rty, -rtx * Auy + rty * Aux, groll
 
 
 @njit(cache=True)
@@ -175,6 +164,7 @@ def constraint_terms(site, q, s, qd, sd, C, Cq, Cs, gam):
 
 @njit(cache=True)
 def rolling_terms(site, q, s, qd, sd, B):
-    """Rolling row ``B`` (3) of a sticking site; returns ``gamma_roll`` (see :func:`rolling_row`)."""
-    B[0], B[1], B[2], groll = rolling_row(site, _as_state(q, s, qd, sd), 3)
+    """Rolling row ``B`` (3) of a sticking site; returns ``gamma_roll`` (see :func:`constraint_rows`)."""
+    J = np.empty((1, 3, J_WIDTH))
+    _, _, B[0], B[1], B[2], groll = constraint_rows(site, _as_state(q, s, qd, sd), 3, J, 0)
     return groll

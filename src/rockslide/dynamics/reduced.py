@@ -44,8 +44,8 @@ from collections import namedtuple
 import numpy as np
 
 from .._jit import njit
-from ..contact.geometry import base_normal, n_params
-from ..contact.jacobians import J_G, J_Q, J_S, J_WIDTH, constraint_rows, n_rows, rolling_row
+from ..contact.geometry import n_params
+from ..contact.jacobians import J_G, J_Q, J_S, J_WIDTH, constraint_rows, n_rows
 from .state import NQ, NSITE, OPEN, P_G, P_I, P_M, P_MU, ROCK_SLIP, SLIP, STICK, holds_pull, mode_of, s_index
 
 #: work arrays: ``J`` the constraint terms of each site (see
@@ -71,9 +71,7 @@ def _site_rows(site, y, k, fslip, J, row):
     ``fslip``: ``mu sig sn`` at a sliding site, 0 at a sticking one.
     """
     i0 = s_index(k)
-    constraint_rows(site, y, i0, J, k)
-    B0, B1, B2, groll = rolling_row(site, y, i0)
-    nx, ny, _, _, _, _ = base_normal(site, y[i0 + 1])
+    nx, ny, B0, B1, B2, groll = constraint_rows(site, y, i0, J, k)
     nr = n_rows(site)
     ns = n_params(site)
     # null vector of Cs^T
