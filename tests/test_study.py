@@ -57,3 +57,22 @@ def test_map_plot(tmp_path):
     assert proc.returncode == 0, proc.stderr
     with Image.open(png) as im:
         assert im.size == (800, 500)
+
+
+def test_figures_drawn_in_parallel_equal_those_drawn_in_turn(tmp_path):
+    import rockslide as rs
+    from rockslide.study import render_figures
+
+    run = rs.simulate(rs.preset("nozaki2009"), rs.Sine(11.0, 1.2), 1.0)
+    jobs = lambda d: [  # noqa: E731
+        ("fig_theta", ({"a": run}, d / "theta", "theta"), {}),
+        ("fig_s1", ({"a": run}, d / "s1", "s1"), {}),
+    ]
+    (tmp_path / "one").mkdir()
+    (tmp_path / "two").mkdir()
+    serial = render_figures(jobs(tmp_path / "one"), workers=1)
+    parallel = render_figures(jobs(tmp_path / "two"), workers=2)
+    assert [p.name for p in serial] == [p.name for p in parallel] == ["theta.png", "theta.svg", "s1.png", "s1.svg"]
+    for a, b in zip(serial, parallel):
+        if a.suffix == ".png":
+            assert a.read_bytes() == b.read_bytes()

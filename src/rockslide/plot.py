@@ -18,6 +18,11 @@ def _plt():
     return plt
 
 
+def prepare() -> None:
+    """Import matplotlib now (before a fork: every child then has it)."""
+    _plt()
+
+
 def plot_run(result, path=None, title=None):
     """theta(t) with the excitation dotted, s1(t), lam_n and lam_t.
 

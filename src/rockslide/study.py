@@ -142,8 +142,6 @@ def cost_lines(maps, tol) -> list[str]:
 
 def reproduce(out="rockslide-study", quick=False, scheduler=None, workers=None, overwrite=False, quiet=False, stream=None):
     """Run the whole study; write figures, data and ``report.md`` to ``out``."""
-    from . import plot
-
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise ParameterError("--out", str(out), "a directory")
@@ -165,22 +163,7 @@ def reproduce(out="rockslide-study", quick=False, scheduler=None, workers=None, 
         maps[(variant, slide)] = run_map(spec, data / f"map-{name}.parquet", scheduler, workers, overwrite, progress, label=f"map {name}")
         timings[f"sweep {name}"] = time.perf_counter() - t1
     t1 = time.perf_counter()
-    figs = []
-    for variant in VARIANTS:
-        stem = "fig4" if variant == "preset" else f"fig4-{variant}"
-        figs += plot.fig4(maps[(variant, False)], maps[(variant, True)], out / stem, title=_variant_title(variant))
-    figs += plot.fig5(runs[(False, 1.2)], runs[(True, 1.2)], out / "fig5")
-    figs += plot.fig_theta(
-        {"without slide": runs[(False, 0.5)], "with slide": runs[(True, 0.5)]}, out / "fig6", "Fig. 6: angular displacement, 0.5 Hz"
-    )
-    figs += plot.fig_s1(
-        {"without slide": runs[(False, 0.5)], "with slide": runs[(True, 0.5)]},
-        out / "fig7",
-        "Fig. 7: transfer of the contact point, 0.5 Hz",
-    )
-    figs += plot.fig_theta({"without slide": runs[(False, 1.2)]}, out / "fig8", "Fig. 8: angular displacement without slide, 1.2 Hz")
-    figs += plot.fig_theta({"with slide": runs[(True, 1.2)]}, out / "fig9", "Fig. 9: angular displacement with slide, 1.2 Hz")
-    figs += plot.fig_s1({"with slide": runs[(True, 1.2)]}, out / "fig10", "Fig. 10: transfer of the contact point with slide, 1.2 Hz")
+    figs = render_figures(figure_jobs(runs, maps, out), workers)
     timings["figures"] = time.perf_counter() - t1
     timings["total"] = time.perf_counter() - t0
     tol = next(iter(specs.values())).tol
@@ -189,6 +172,54 @@ def reproduce(out="rockslide-study", quick=False, scheduler=None, workers=None, 
     thresholds = {f"{v}-{'slide' if s else 'no-slide'}": m.to_json() for (v, s), m in maps.items()}
     (out / "thresholds.json").write_text(json.dumps(thresholds, indent=1))
     return {"checks": checks, "timings": timings, "figures": [str(f) for f in figs], "maps": maps}
+
+
+def figure_jobs(runs, maps, out: Path) -> list:
+    """The study's figures as ``(plot function name, args, kwargs)``, the slowest first."""
+    jobs: list = []
+    for variant in VARIANTS:
+        stem = "fig4" if variant == "preset" else f"fig4-{variant}"
+        jobs.append(("fig4", (maps[(variant, False)], maps[(variant, True)], out / stem), {"title": _variant_title(variant)}))
+    at_05 = {"without slide": runs[(False, 0.5)], "with slide": runs[(True, 0.5)]}
+    jobs += [
+        ("fig5", (runs[(False, 1.2)], runs[(True, 1.2)], out / "fig5"), {}),
+        ("fig_theta", (at_05, out / "fig6", "Fig. 6: angular displacement, 0.5 Hz"), {}),
+        ("fig_s1", (at_05, out / "fig7", "Fig. 7: transfer of the contact point, 0.5 Hz"), {}),
+        ("fig_theta", ({"without slide": runs[(False, 1.2)]}, out / "fig8", "Fig. 8: angular displacement without slide, 1.2 Hz"), {}),
+        ("fig_theta", ({"with slide": runs[(True, 1.2)]}, out / "fig9", "Fig. 9: angular displacement with slide, 1.2 Hz"), {}),
+        ("fig_s1", ({"with slide": runs[(True, 1.2)]}, out / "fig10", "Fig. 10: transfer of the contact point with slide, 1.2 Hz"), {}),
+    ]
+    return jobs
+
+
+def _draw(job) -> list:
+    from . import plot
+
+    name, args, kwargs = job
+    return getattr(plot, name)(*args, **kwargs)
+
+
+def render_figures(jobs, workers=None) -> list:
+    """Draw the figure jobs (:func:`figure_jobs`); returns the paths written, in the jobs' order.
+
+    matplotlib draws on one core: with several cores and a process that may
+    fork (Linux, no other thread running), the figures are drawn by forked
+    processes at once; otherwise one after the other here.
+    """
+    import multiprocessing as mp
+    import os
+    import sys
+    import threading
+    from concurrent.futures import ProcessPoolExecutor
+
+    n = min(len(jobs), workers or os.cpu_count() or 1)
+    if n < 2 or not sys.platform.startswith("linux") or threading.active_count() > 1:
+        return [p for job in jobs for p in _draw(job)]
+    from . import plot
+
+    plot.prepare()  # matplotlib imported once, before the fork
+    with ProcessPoolExecutor(n, mp_context=mp.get_context("fork")) as pool:
+        return [p for paths in pool.map(_draw, jobs) for p in paths]
 
 
 def _variant_title(variant):
