@@ -73,6 +73,6 @@ def test_figures_drawn_in_parallel_equal_those_drawn_in_turn(tmp_path):
     serial = render_figures(jobs(tmp_path / "one"), workers=1)
     parallel = render_figures(jobs(tmp_path / "two"), workers=2)
     assert [p.name for p in serial] == [p.name for p in parallel] == ["theta.png", "theta.svg", "s1.png", "s1.svg"]
-    for a, b in zip(serial, parallel):
+    for a, b in zip(serial, parallel, strict=True):
         if a.suffix == ".png":
             assert a.read_bytes() == b.read_bytes()
