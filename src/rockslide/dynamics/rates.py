@@ -13,7 +13,7 @@ import numpy as np
 from .._jit import njit
 from ..contact.geometry import n_params
 from .augmented import L_NS, L_S, NMAX, contact_solve, slip_velocity
-from .reduced import solve_rates
+from .reduced import R_B, solve_rates
 from .state import FLIGHT, IDF, IDI, ISLIP, IW, NQ, NSITE, NY, OPEN, P_G, P_M, SEATED, SLIP, mode_of, s_index
 
 
@@ -71,8 +71,12 @@ def _start(cs, y, aX, aY, P, ydot, lam):
 
 
 @njit(cache=True, inline="always", _nrt=False)
-def _finish(cs, sig, feat, y, S, ydot, lam):
-    """Parameter rates of the sites, and the rates of the friction dissipation and of the slip."""
+def _finish(cs, sig, feat, S, ydot, lam, vt0, vt1):
+    """Parameter rates of the sites, and the rates of the friction dissipation and of the slip.
+
+    ``vt0``, ``vt1``: the tangential velocity of the material point at each
+    site (read only at a sliding one).
+    """
     diss = 0.0
     slip = 0.0
     n_slip = 0
@@ -85,7 +89,7 @@ def _finish(cs, sig, feat, y, S, ydot, lam):
         elif n_params(S[k, feat[k]]) == 1:
             ydot[i0] = 0.0
         if cs[k] == SLIP:
-            vt = slip_velocity(S[k, feat[k]], y, k)
+            vt = vt0 if k == 0 else vt1
             diss -= lam[k, 1] * vt
             # along the slip direction: equal to |v_t| while it slides, and smooth
             # through the slip end (the dense output at the event stays exact)
@@ -93,6 +97,14 @@ def _finish(cs, sig, feat, y, S, ydot, lam):
             n_slip += 1
     ydot[IDF] = diss
     ydot[ISLIP] = slip / n_slip if n_slip else 0.0
+
+
+@njit(cache=True, inline="always", _nrt=False)
+def _slip_velocities(cs, feat, y, S):
+    """The tangential velocity of the material point at each sliding site (0 elsewhere)."""
+    vt0 = slip_velocity(S[0, feat[0]], y, 0) if cs[0] == SLIP else 0.0
+    vt1 = slip_velocity(S[1, feat[1]], y, 1) if cs[1] == SLIP else 0.0
+    return vt0, vt1
 
 
 @njit(cache=True, _nrt=False)
@@ -107,7 +119,11 @@ def accelerations(cs, sig, feat, y, aX, aY, P, S, ydot, lam, wk):
     """
     if _start(cs, y, aX, aY, P, ydot, lam):
         solve_rates(cs, sig, feat, y, aX, aY, P, S, ydot, lam, wk)
-        _finish(cs, sig, feat, y, S, ydot, lam)
+        # the tangential velocity of a closed site is its rolling row times q' (the row is at hand)
+        row = wk.row
+        vt0 = row[0, R_B] * y[NQ] + row[0, R_B + 1] * y[NQ + 1] + row[0, R_B + 2] * y[NQ + 2] if cs[0] == SLIP else 0.0
+        vt1 = row[1, R_B] * y[NQ] + row[1, R_B + 1] * y[NQ + 1] + row[1, R_B + 2] * y[NQ + 2] if cs[1] == SLIP else 0.0
+        _finish(cs, sig, feat, S, ydot, lam, vt0, vt1)
 
 
 @njit(cache=True)
@@ -115,4 +131,5 @@ def accelerations_full(cs, sig, feat, y, aX, aY, P, S, ydot, lam):
     """:func:`accelerations` by the dense augmented solve (the reference path)."""
     if _start(cs, y, aX, aY, P, ydot, lam):
         _full_solve(cs, sig, feat, y, aX, aY, P, S, ydot, lam)
-        _finish(cs, sig, feat, y, S, ydot, lam)
+        vt0, vt1 = _slip_velocities(cs, feat, y, S)
+        _finish(cs, sig, feat, S, ydot, lam, vt0, vt1)

@@ -13,6 +13,7 @@ the first overturning one that rest or rock are the "safe islands".
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import time
@@ -89,6 +90,16 @@ class SweepSpec:
                 self.rtol, self.dt, kind)  # fmt: skip
 
 
+@functools.lru_cache(maxsize=64)
+def _model_of(name: str, slide: bool, overrides: str):
+    """The model of a sweep's runs and its columns in a row, made once per process (models are immutable)."""
+    from ..model import preset
+
+    model = preset(name, slide=slide, **json.loads(overrides))
+    columns = {f"model_{k}": (v if isinstance(v, (int, float, str, bool)) else str(v)) for k, v in model.describe().items()}
+    return model, columns
+
+
 def run_point(task: tuple) -> dict:
     """One run of a sweep: a plain dict row (inputs, summary, class, version).
 
@@ -98,14 +109,13 @@ def run_point(task: tuple) -> dict:
     from ..excitation import Sine
     from ..integrate import simulate
     from ..integrate.result import SUMMARY_KEYS
-    from ..model import preset
 
     name, slide, overrides, f, a, duration, method, rtol, dt, kind = task
     row = {"frequency": f, "amplitude": a, "kind": kind}
     t0 = time.perf_counter()
     try:
-        model = preset(name, slide=slide, **overrides)
-        row.update({f"model_{k}": (v if isinstance(v, (int, float, str, bool)) else str(v)) for k, v in model.describe().items()})
+        model, columns = _model_of(name, slide, json.dumps(overrides, sort_keys=True))
+        row.update(columns)
         res = simulate(model, Sine(a, f), duration, method=method, rtol=rtol, dt=dt, save_dt=-1.0)
         s = res.summary()
         row.update({k: s[k] for k in SUMMARY_KEYS})
