@@ -71,6 +71,11 @@ def read_meta(path: Path, option: str = "--out") -> dict | None:
 def json_safe(v):
     """``v`` for strict JSON: NumPy scalars as Python ones, a non-finite number (undefined) as ``None``,
     through dicts, lists and tuples."""
+    t = type(v)
+    if t is float:  # the common cases first: a store writes every field of every row
+        return v if math.isfinite(v) else None
+    if t is str or t is int or t is bool or v is None:
+        return v
     if hasattr(v, "item") and getattr(v, "shape", None) == ():  # a NumPy scalar
         v = v.item()
     if isinstance(v, float) and not math.isfinite(v):
@@ -128,6 +133,10 @@ class RunStore:
         self._journal: TextIO | None = None
         self._last_fold = time.monotonic()
         self._last_sync = time.monotonic()
+        #: rows this process wrote to the journal since its last fold (the journal then holds exactly them)
+        self._pending: list[dict] = []
+        #: every row of the store, once it has been read by load() (kept up to date by append)
+        self._rows: list[dict] | None = None
         self._check_parts()
         self.compact()
 
@@ -175,9 +184,16 @@ class RunStore:
                 self._unlock()
                 raise ParameterError(self.option, str(part), f"a readable Parquet part of the store ({type(exc).__name__})") from None
         rows.extend(self._journal_rows())
+        out = self._once([{k: json_safe(v) for k, v in r.items()} for r in rows])
+        if getattr(self, "_locked", False):
+            # a writer knows its rows from now on: compact() needs not read them again
+            self._rows = [dict(r) for r in out]
+        return out
+
+    def _once(self, rows: list[dict]) -> list[dict]:
+        """The rows with each run once (the first row of each key)."""
         seen, out = set(), []
         for r in rows:
-            r = {k: json_safe(v) for k, v in r.items()}
             k = tuple(round(r[f], 9) if isinstance(r[f], float) else r[f] for f in self.key_fields)
             if k not in seen:
                 seen.add(k)
@@ -232,8 +248,12 @@ class RunStore:
         if self._journal is None:
             self._journal = open(self.path / JOURNAL, "a", encoding="utf-8")
         journal = self._journal
-        journal.write(json.dumps({k: json_safe(v) for k, v in row.items()}) + "\n")
+        clean = {k: json_safe(v) for k, v in row.items()}
+        journal.write(json.dumps(clean) + "\n")
         journal.flush()
+        self._pending.append(clean)
+        if self._rows is not None:
+            self._rows.append(clean)
         if time.monotonic() - self._last_sync > SYNC_EVERY:
             os.fsync(journal.fileno())
             self._last_sync = time.monotonic()
@@ -251,11 +271,14 @@ class RunStore:
         self._last_fold = time.monotonic()
         if not journal.exists():
             return
-        rows = self._journal_rows()
+        # the rows written since the last fold are at hand; a journal left by a killed
+        # process (found at open) is read
+        rows = self._pending or self._journal_rows()
         if rows:
             self._write_part(rows)
         # a kill between the part and this unlink only duplicates rows, which load() drops
         journal.unlink()
+        self._pending = []
 
     def compact(self) -> None:
         """Fold the journal and rewrite the parts as one, each run once.
@@ -268,7 +291,7 @@ class RunStore:
         parts = self._parts()
         if len(parts) <= 1:
             return
-        self._write_part(self.load())
+        self._write_part(self._once(self._rows) if self._rows is not None else self.load())
         for p in parts:
             p.unlink()
 

@@ -30,10 +30,11 @@ from concurrent.futures.process import BrokenProcessPool
 from ..errors import ParameterError, SweepError
 
 #: runs per task sent to a worker at most: enough to make the cost of sending
-#: a task small against the runs, few enough that results stream back steadily
+#: a task and its rows small against the runs (with 8 the process that sends
+#: them took 30 % of a core), few enough that results stream back steadily
 #: (a chunk's rows return together: a killed worker loses the finished runs of
 #: the chunk it was running, at most MAX_BATCH - 1, well under a second of work)
-MAX_BATCH = 8
+MAX_BATCH = 32
 
 
 def batches(tasks: list, workers: int) -> list[list]:
