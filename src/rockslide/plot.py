@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 DPI = 100
+#: resolution of the rasterized parts of an SVG (the cells of a map); its lines and text stay vectors
+SVG_RASTER_DPI = 300
 CLASS_COLORS = ("#e8e8e8", "#bcd7f0", "#f4b9b2")  # rest, rocking, overturned
 FAILED_COLOR = "#6b6b6b"  # a run that ended failed (no consistent continuation, broken invariant)
 
@@ -95,7 +97,7 @@ def _save(fig, stem):
     fig.savefig(paths[0], dpi=DPI)
     # the layout found for the PNG holds for the SVG: not computed again
     fig.set_layout_engine("none")
-    fig.savefig(paths[1], dpi=DPI)
+    fig.savefig(paths[1], dpi=SVG_RASTER_DPI)
     plt.close(fig)
     return paths
 
@@ -146,7 +148,8 @@ def _map_background(ax, mp):
             if key(fi, aj) in failed:
                 grid[j, i] = 3.0
     colors = (*CLASS_COLORS, FAILED_COLOR)
-    ax.pcolormesh(_edges(f), _edges(a), grid, cmap=ListedColormap(colors), vmin=-0.5, vmax=3.5, shading="flat")
+    # (rasterized: in an SVG thousands of cells are one image, not one path each)
+    ax.pcolormesh(_edges(f), _edges(a), grid, cmap=ListedColormap(colors), vmin=-0.5, vmax=3.5, shading="flat", rasterized=True)
     names = ("rest", "rocking", "overturned", "failed")
     return [Patch(color=c, label=f"map: {n}") for c, n in zip(colors, names, strict=True) if n != "failed" or failed]
 
@@ -283,7 +286,7 @@ def plot_spectrum(result, path=None, title=None):
 
     fig, ax = plt.subplots(figsize=(8, 5.5), constrained_layout=True)
     colors = [SPECTRUM_COLORS[n] for n in names]
-    ax.pcolormesh(_edges(r), _edges(a), grid, cmap=ListedColormap(colors), vmin=-0.5, vmax=4.5, shading="flat")
+    ax.pcolormesh(_edges(r), _edges(a), grid, cmap=ListedColormap(colors), vmin=-0.5, vmax=4.5, shading="flat", rasterized=True)
     first = result.minimum_overturning()
     xs = [k for k, v in first.items() if v is not None]
     ax.plot(xs, [first[k] for k in xs], "k-", lw=1.5, marker="o", ms=3, label="minimum overturning amplitude")
