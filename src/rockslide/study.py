@@ -157,11 +157,19 @@ def reproduce(out="rockslide-study", quick=False, scheduler=None, workers=None, 
         r.to_csv(data / f"run-{'slide' if slide else 'no-slide'}-{f:g}Hz.csv")
     maps = {}
     specs = study_specs(quick)
-    for (variant, slide), spec in specs.items():
-        t1 = time.perf_counter()
-        name = f"{variant}-{'slide' if slide else 'no-slide'}"
-        maps[(variant, slide)] = run_map(spec, data / f"map-{name}.parquet", scheduler, workers, overwrite, progress, label=f"map {name}")
-        timings[f"sweep {name}"] = time.perf_counter() - t1
+    # one executor for every map: its workers start once
+    executor = make_executor(scheduler, workers)
+    try:
+        for (variant, slide), spec in specs.items():
+            t1 = time.perf_counter()
+            name = f"{variant}-{'slide' if slide else 'no-slide'}"
+            maps[(variant, slide)] = run_map(
+                spec, data / f"map-{name}.parquet", executor, workers, overwrite, progress, label=f"map {name}"
+            )
+            timings[f"sweep {name}"] = time.perf_counter() - t1
+    finally:
+        if executor is not scheduler:
+            executor.close()
     t1 = time.perf_counter()
     figs = render_figures(figure_jobs(runs, maps, out), workers)
     timings["figures"] = time.perf_counter() - t1
