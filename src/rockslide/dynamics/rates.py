@@ -13,7 +13,7 @@ import numpy as np
 from .._jit import njit
 from ..contact.geometry import n_params
 from .augmented import L_NS, L_S, NMAX, contact_solve, slip_velocity
-from .reduced import R_B, solve_rates
+from .reduced import solve_rates, tangential_velocity
 from .state import FLIGHT, IDF, IDI, ISLIP, IW, NQ, NSITE, NY, OPEN, P_G, P_M, SEATED, SLIP, mode_of, s_index
 
 
@@ -119,10 +119,8 @@ def accelerations(cs, sig, feat, y, aX, aY, P, S, ydot, lam, wk):
     """
     if _start(cs, y, aX, aY, P, ydot, lam):
         solve_rates(cs, sig, feat, y, aX, aY, P, S, ydot, lam, wk)
-        # the tangential velocity of a closed site is its rolling row times q' (the row is at hand)
-        row = wk.row
-        vt0 = row[0, R_B] * y[NQ] + row[0, R_B + 1] * y[NQ + 1] + row[0, R_B + 2] * y[NQ + 2] if cs[0] == SLIP else 0.0
-        vt1 = row[1, R_B] * y[NQ] + row[1, R_B + 1] * y[NQ + 1] + row[1, R_B + 2] * y[NQ + 2] if cs[1] == SLIP else 0.0
+        vt0 = tangential_velocity(wk, 0, y) if cs[0] == SLIP else 0.0
+        vt1 = tangential_velocity(wk, 1, y) if cs[1] == SLIP else 0.0
         _finish(cs, sig, feat, S, ydot, lam, vt0, vt1)
 
 

@@ -225,6 +225,23 @@ def _reduced_solve(cs, sig, sn, feat, y, aX, aY, P, S, lam, wk, ydot):
 
 
 @njit(cache=True, inline="always", _nrt=False)
+def tangential_velocity(wk, k, y):
+    """Tangential velocity of the material point at closed site k: its rolling row ``B q'``.
+
+    Reads the row of the last :func:`solve_rates` (at this ``y``), so no
+    rotation or normal is evaluated again.
+    """
+    row = wk.row
+    return row[k, R_B] * y[NQ] + row[k, R_B + 1] * y[NQ + 1] + row[k, R_B + 2] * y[NQ + 2]
+
+
+@njit(cache=True, inline="always", _nrt=False)
+def lever_x(wk, k):
+    """Horizontal offset from G of the contact point of closed site k (``(A u)_x``), from the last solve."""
+    return wk.J[k, 1, J_Q + 2]
+
+
+@njit(cache=True, inline="always", _nrt=False)
 def solve_rates(cs, sig, feat, y, aX, aY, P, S, ydot, lam, wk):
     """``q''``, ``s''`` and the contact forces of a state with closed sites (not seated).
 

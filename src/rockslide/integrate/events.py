@@ -47,8 +47,8 @@ from ..contact.geometry import (
     material_velocity,
     nearest_feature,
 )
-from ..dynamics.augmented import slip_velocity
 from ..dynamics.rates import accelerations
+from ..dynamics.reduced import lever_x, tangential_velocity
 from ..dynamics.state import (
     FLIGHT,
     NQ,
@@ -359,7 +359,6 @@ def event_values(cs, sig, feat, y, aX, aY, P, S, enabled, touch_arm, g, ydot, la
                 minus_gap, g[EV_GAP + k] = open_site_event(S, k, y, touch_arm[k])
                 pen = max(pen, minus_gap)
                 continue
-            site = S[k, feat[k]]
             lam_n = lam[k, 0]
             lam_t = lam[k, 1]
             g[EV_LAMN + k] = -lam_n
@@ -370,7 +369,7 @@ def event_values(cs, sig, feat, y, aX, aY, P, S, enabled, touch_arm, g, ydot, la
                 if P[P_SLIDE] > 0.5:  # the no-slide model has no friction limit
                     cone = max(cone, g[EV_FRIC + k])
             else:
-                g[EV_FRIC + k] = -sig[k] * slip_velocity(site, y, k)
+                g[EV_FRIC + k] = -sig[k] * tangential_velocity(wk, k, y)
             g[EV_FACE + k] = face_margin(S, k, feat[k], y)
         if mode == FLIGHT:
             # G beyond the point of a site that last touched (its contact parameter rests
@@ -382,8 +381,8 @@ def event_values(cs, sig, feat, y, aX, aY, P, S, enabled, touch_arm, g, ydot, la
                 worst = max(worst, P[P_SIDE0 + k] * (y[0] - px))
             g[EV_OVERTURN] = worst
         elif pivot >= 0:
-            px, _, _, _ = body_point(S[pivot, feat[pivot]], y[0], y[1], y[2], y[s_index(pivot)])
-            g[EV_OVERTURN] = P[P_SIDE0 + pivot] * (y[0] - px)
+            # G beyond the pivot's contact point (its offset from the solve just made)
+            g[EV_OVERTURN] = -P[P_SIDE0 + pivot] * lever_x(wk, pivot)
         g[EV_FALL] = abs(y[2]) - P[P_FALL_ANGLE]
         g[EV_ROCKING] = abs(y[2]) - P[P_ROCK]
     for k in range(NEV):
