@@ -181,3 +181,19 @@ def test_cli_record_and_pulse(tmp_path, capsys):
     assert "bad.AT2" in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
     assert main(["simulate", "--scale", "2"]) == 2
     assert "only with --record" in capsys.readouterr().err
+
+
+def test_uniform_record_index_equals_the_bisection():
+    """A uniformly sampled record finds its interval by the index (par[0] = 1/dt): the same values as the bisection."""
+    from rockslide.excitation import exc_eval
+
+    rng = np.random.default_rng(7)
+    rec = rs.Record.uniform(0.005, rng.normal(size=2001), rng.normal(size=2001), t0=0.3)
+    kind, par, tab, _, breaks = rec.pack(10.0)
+    assert par[0] == pytest.approx(200.0)
+    ts = np.concatenate([breaks, breaks + 1e-15, breaks - 1e-15, rng.uniform(0.0, 11.0, 5000), [tab[0, -1]]])
+    for t in ts:
+        assert exc_eval(t, kind, par, tab) == exc_eval(t, kind, np.zeros(6), tab)
+    # irregular samples keep the bisection
+    t_irr = np.cumsum(rng.uniform(0.001, 0.01, 500))
+    assert rs.Record(t_irr, rng.normal(size=500)).pack(5.0).par[0] == 0.0

@@ -60,15 +60,25 @@ def exc_eval(t, kind, par, tab):
     n = ts.shape[0]
     if t < ts[0] or t > ts[n - 1]:
         return 0.0, 0.0
-    # bisection for the interval holding t
-    lo = 0
-    hi = n - 1
-    while hi - lo > 1:
-        mid = (lo + hi) // 2
-        if ts[mid] <= t:
-            lo = mid
-        else:
-            hi = mid
+    # the interval holding t: the last sample at or before it (the last interval for the end)
+    if par[0] > 0.0:
+        # uniform samples (par[0] = 1/dt): the index is at hand, checked against the times
+        lo = min(max(int((t - ts[0]) * par[0]), 0), n - 2)
+        while lo > 0 and ts[lo] > t:
+            lo -= 1
+        while lo < n - 2 and ts[lo + 1] <= t:
+            lo += 1
+    else:
+        # bisection
+        lo = 0
+        hi = n - 1
+        while hi - lo > 1:
+            mid = (lo + hi) // 2
+            if ts[mid] <= t:
+                lo = mid
+            else:
+                hi = mid
+    hi = lo + 1
     w = (t - ts[lo]) / (ts[hi] - ts[lo])
     return (1.0 - w) * tab[1, lo] + w * tab[1, hi], (1.0 - w) * tab[2, lo] + w * tab[2, hi]
 
@@ -365,7 +375,16 @@ class Record(Excitation):
 
     def pack(self, duration):
         # every sample is a breakpoint: no step spans one, none is held to the smallest spacing
-        return Packed(RECORD, np.zeros(6), self._tab, math.inf, self._tab[0].copy())
+        return Packed(RECORD, record_par(self._tab[0]), self._tab, math.inf, self._tab[0].copy())
+
+
+def record_par(t: np.ndarray) -> np.ndarray:
+    """``par`` of a packed record: ``par[0] = 1/dt`` where the samples are uniform (0 otherwise)."""
+    par = np.zeros(6)
+    dt = np.diff(t)
+    if dt.size and np.all(np.abs(dt - dt.mean()) <= 1e-9 * dt.mean()):
+        par[0] = 1.0 / dt.mean()
+    return par
 
 
 def _cumtrapz(a, t):
