@@ -199,7 +199,14 @@ class Model:
         return self.pivot == "bilateral"
 
     def pack(self, rocking_angle: float = 0.01):
-        """``(P, S)`` arrays for the kernels."""
+        """``(P, S)`` arrays for the kernels (new arrays; the model is immutable, so they are made once)."""
+        cache = self.__dict__.setdefault("_packed", {})
+        if rocking_angle not in cache:
+            cache[rocking_angle] = self._pack(rocking_angle)
+        P, S = cache[rocking_angle]
+        return P.copy(), S.copy()
+
+    def _pack(self, rocking_angle: float):
         P = np.zeros(st.NP)
         P[st.P_M] = self.body.M
         P[st.P_I] = self.body.I
