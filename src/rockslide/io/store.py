@@ -36,6 +36,9 @@ JOURNAL = "_journal.jsonl"
 #: after the last sync, and at every fold and close (a sync per row would cost
 #: more than a short run)
 SYNC_EVERY = 1.0
+#: the journal's rows go into a Parquet part this often (s): a sweep of less
+#: than this writes its rows once, at close
+FOLD_EVERY = 30.0
 LOCK = "_lock"
 FORMAT = "rockslide-store"
 VERSION = 1
@@ -91,7 +94,7 @@ class RunStore:
     """Rows of one sweep in a directory ``path`` (conventionally ``*.parquet``)."""
 
     def __init__(
-        self, path, inputs: dict, overwrite: bool = False, option: str = "--out", fold_every: float = 5.0,
+        self, path, inputs: dict, overwrite: bool = False, option: str = "--out", fold_every: float = FOLD_EVERY,
         key_fields: tuple = ("frequency", "amplitude"),
     ):  # fmt: skip
         self.path = Path(path)
