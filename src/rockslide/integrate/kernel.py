@@ -84,6 +84,8 @@ PEAK_XTOL = 1e-12
 # the first step after a switch: this fraction of |theta'| / |theta''|, not below RESTART_H_MIN (s)
 RESTART_FRACTION = 0.25
 RESTART_H_MIN = 1e-12
+#: columns of a tableau's dense-output coefficients ``Pd`` as the kernel takes them (powers theta^1..theta^8)
+PD_DEGREE = 8
 # Recorder.pos slots: rows written, time of the last one
 REC_N, REC_LAST = 0, 1
 # Bracket.tsub slots: the crossing's sub-interval [TA, TB], the step's start and size
@@ -380,19 +382,43 @@ def mass_weighted_removal(Gm, nrow, v0, v1, mi0, mi2, y, off):
 
 @njit(cache=True, _nrt=False)
 def dense_eval(y0, K, Pd, h, theta, out):
-    """Dense output ``y(t0 + theta h) = y0 + h sum_i K_i sum_j Pd_ij theta^(j+1)``."""
+    """Dense output ``y(t0 + theta h) = y0 + h sum_i K_i sum_j Pd_ij theta^(j+1)``.
+
+    A ``Pd`` of ``PD_DEGREE`` columns (as :meth:`ExplicitRK.tableau` pads
+    it) is summed with the powers of ``theta`` computed once; any other
+    width term by term (the same products and sums in the same order).
+    """
     ns, nd = Pd.shape
     for m in range(NY):
         out[m] = y0[m]
+    p1 = theta
+    p2 = p1 * theta
+    p3 = p2 * theta
+    p4 = p3 * theta
+    p5 = p4 * theta
+    p6 = p5 * theta
+    p7 = p6 * theta
+    p8 = p7 * theta
     for i in range(ns):
-        w = 0.0
-        p = theta
-        for j in range(nd):
-            w += Pd[i, j] * p
-            p *= theta
+        if nd == PD_DEGREE:
+            w = Pd[i, 0] * p1
+            w += Pd[i, 1] * p2
+            w += Pd[i, 2] * p3
+            w += Pd[i, 3] * p4
+            w += Pd[i, 4] * p5
+            w += Pd[i, 5] * p6
+            w += Pd[i, 6] * p7
+            w += Pd[i, 7] * p8
+        else:
+            w = 0.0
+            p = theta
+            for j in range(nd):
+                w += Pd[i, j] * p
+                p *= theta
         if w != 0.0:
+            hw = h * w
             for m in range(NY):
-                out[m] += h * w * K[i, m]
+                out[m] += hw * K[i, m]
 
 
 @njit(cache=True, _nrt=False)
