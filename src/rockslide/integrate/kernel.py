@@ -574,13 +574,15 @@ def record_until(rec, br, t_e, cs, sig, feat, y):
 def _stages(i0, i1, t, h, y, K, A, c, cs, sig, feat, P, S, frc, ytmp, yd, lam, wk):
     """Stages ``i0 .. i1 - 1`` of a step from ``(t, y)`` into ``K``."""
     for i in range(i0, i1):
-        # stage by stage over the contiguous rows of K (the sums per component keep their order)
-        for m in range(NY):
+        # stage by stage over the contiguous rows of K (the sums per component keep their
+        # order); the running integrals (after the positions and rates) enter no rate, so
+        # their stage values are not formed
+        for m in range(2 * NQ):
             ytmp[m] = y[m]
         for j in range(i):
             a = h * A[i, j]
             if a != 0.0:
-                for m in range(NY):
+                for m in range(2 * NQ):
                     ytmp[m] += a * K[j, m]
         aX, aY = exc_eval(t + c[i] * h, frc.kind, frc.par, frc.tab)
         accelerations(cs, sig, feat, ytmp, aX, aY, P, S, yd, lam, wk)
