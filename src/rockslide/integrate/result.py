@@ -257,7 +257,8 @@ def build_series(rows: np.ndarray, model, P, S, exc_pack) -> dict:
     names = tuple(s.name for s in model.sites)
     if names not in _EMPTY:
         _EMPTY[names] = _series(rows, model, P, S, exc_pack)
-    return {k: v.copy() for k, v in _EMPTY[names].items()}
+    # (arrays of no element: nothing in them can change, so every run shares them)
+    return dict(_EMPTY[names])
 
 
 def _series(rows: np.ndarray, model, P, S, exc_pack) -> dict:
