@@ -1,0 +1,25 @@
+"""The first compilation on two cores: a second process compiles what the first run needs last.
+
+:func:`rockslide._cache.ensure_fresh_cache` starts this module (``python -m
+rockslide._compile_helper``) when it has cleared the on-disk cache.  The
+compiled hybrid loop is compiled front to back: the switch, the impact laws
+and the choice of the next state first, the stepping and event kernels
+(``advance``, ``locate_first``) and the series' forces last.  The reference
+loop (``engine="python"``) calls those first, so this process, running one
+short reference run, compiles them while the first run compiles the rest;
+through Numba's on-disk cache the first run then loads them instead of
+compiling them again.  Nothing here is needed for correctness: a run that
+finds them not yet cached compiles them itself.
+"""
+
+from __future__ import annotations
+
+
+def main() -> None:
+    from . import Sine, preset, simulate
+
+    simulate(preset("nozaki2009"), Sine(11.0, 1.2), 1.0, engine="python")
+
+
+if __name__ == "__main__":
+    main()
