@@ -379,7 +379,7 @@ def animate_run(result, path=None, fps=25, speed=1.0, force_scale=None):
             if np.isfinite(ln) and (ln != 0.0 or lt != 0.0):
                 from .contact.geometry import body_point, nearest_feature
 
-                f, _, s1, _, nx, ny = nearest_feature(S, k, X, Y, th)
+                f, _, s1, nx, ny = nearest_feature(S, k, X, Y, th)
                 bx, by, _, _ = body_point(S[k, f], X, Y, th, s1)
                 fx, fy = ln * nx + lt * ny, ln * ny - lt * nx
                 arrows[k].xy = (bx + force_scale * fx, by + force_scale * fy)

@@ -155,6 +155,12 @@ def closest_contact(site, X, Y, theta):
     parameters of the nearest points on the body (s1) and on the base (s2).
     Profiles are convex, so the nearest points are found in closed form.
     """
+    return _closest(site, X, Y, theta, True)
+
+
+@njit(cache=True, _nrt=False)
+def _closest(site, X, Y, theta, with_s2):
+    """:func:`closest_contact`; ``with_s2`` False: no s2 on a base arc (NaN; it needs an arctangent)."""
     bk = int(site[0])
     rk = int(site[7])
     c = math.cos(theta)
@@ -171,7 +177,7 @@ def closest_contact(site, X, Y, theta):
         dx = px - site[8]
         dy = py - site[9]
         d = math.hypot(dx, dy)
-        return d - site[10], 0.0, math.atan2(dy, dx), dx / d, dy / d
+        return d - site[10], 0.0, math.atan2(dy, dx) if with_s2 else math.nan, dx / d, dy / d
     if bk == LINE:
         # body line on base arc: the nearest arc point is where the arc's
         # outward normal equals the line's inward normal
@@ -184,7 +190,7 @@ def closest_contact(site, X, Y, theta):
         by = site[9] + site[10] * ny
         gap = (px - bx) * nx + (py - by) * ny
         s1 = (bx - px) * tx + (by - py) * ty
-        return gap, s1, math.atan2(ny, nx), nx, ny
+        return gap, s1, math.atan2(ny, nx) if with_s2 else math.nan, nx, ny
     # body arc (rounded corner) of radius R centred at cw
     cx, cy = turn(c, sn, site[1], site[2])
     cx += X
@@ -205,7 +211,7 @@ def closest_contact(site, X, Y, theta):
     nx = dx / d
     ny = dy / d
     ux, uy = turn(c, -sn, -nx, -ny)
-    return d - R - site[10], math.atan2(uy, ux), math.atan2(ny, nx), nx, ny
+    return d - R - site[10], math.atan2(uy, ux), math.atan2(ny, nx) if with_s2 else math.nan, nx, ny
 
 
 @njit(cache=True, _nrt=False)
@@ -229,17 +235,19 @@ def nearest_feature(S, k, X, Y, theta):
 
     A body line is a finite face: where the nearest point of the unbounded
     line lies beyond an end of the face, the end corner is the nearest
-    point of the body.  Returns ``(feature, gap, s1, s2, nx, ny)``.
+    point of the body.  Returns ``(feature, gap, s1, nx, ny)`` (the base's
+    parameter s2 is left to :func:`closest_contact` of that feature: on a
+    base arc it costs an arctangent no caller of this needs).
     """
     row = S[k, FACE]
-    gap, s1, s2, nx, ny = closest_contact(row, X, Y, theta)
+    gap, s1, _, nx, ny = _closest(row, X, Y, theta, False)
     if int(row[0]) != LINE or (row[EXT_LO] <= s1 <= row[EXT_HI]):
-        return FACE, gap, s1, s2, nx, ny
+        return FACE, gap, s1, nx, ny
     f = CORNER_LO if s1 < row[EXT_LO] else CORNER_HI
     line_gap = gap
-    gap, s1, s2, nx, ny = closest_contact(S[k, f], X, Y, theta)
+    gap, s1, _, nx, ny = _closest(S[k, f], X, Y, theta, False)
     if int(row[7]) == ARC and line_gap + row[10] < 0.0:
         # the arc's centre is behind the face's line: the body continues past
         # its corner there, and the gap is negative (continuous with the face's)
         gap = -(gap + row[10]) - row[10]
-    return f, gap, s1, s2, nx, ny
+    return f, gap, s1, nx, ny

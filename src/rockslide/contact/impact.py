@@ -386,7 +386,7 @@ def frame_data(S, X, Y, theta, feat, out):
     """
     for k in range(S.shape[0]):
         if feat[k] < 0:
-            f, gap, s1, _, nx, ny = nearest_feature(S, k, X, Y, theta)
+            f, gap, s1, nx, ny = nearest_feature(S, k, X, Y, theta)
         else:
             f = feat[k]
             gap, s1, _, nx, ny = closest_contact(S[k, f], X, Y, theta)

@@ -287,7 +287,7 @@ def face_margin(S, k, feat, y):
 @njit(cache=True, _nrt=False)
 def gap_value(S, k, y):
     """The event value of open site k: minus its gap (its nearest feature's)."""
-    _, gap, _, _, _, _ = nearest_feature(S, k, y[0], y[1], y[2])
+    _, gap, _, _, _ = nearest_feature(S, k, y[0], y[1], y[2])
     return -gap
 
 
@@ -295,7 +295,7 @@ def gap_value(S, k, y):
 def site_kinematics(S, k, y, f):
     """``(feature, gap, v_n, v_t)`` of site k at its nearest feature (``f < 0``) or at feature ``f``."""
     if f < 0:
-        f, gap, s1, _, nx, ny = nearest_feature(S, k, y[0], y[1], y[2])
+        f, gap, s1, nx, ny = nearest_feature(S, k, y[0], y[1], y[2])
     else:
         gap, s1, _, nx, ny = closest_contact(S[k, f], y[0], y[1], y[2])
     vx, vy = material_velocity(S[k, f], y[0], y[1], y[2], s1, y[NQ], y[NQ + 1], y[NQ + 2])
