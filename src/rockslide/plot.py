@@ -21,8 +21,19 @@ def _plt():
 
 
 def prepare() -> None:
-    """Import matplotlib now (before a fork: every child then has it)."""
-    _plt()
+    """Import matplotlib and load what its first drawing loads (fonts, the Agg renderer).
+
+    Done once, before a fork, every child has it; done in a thread while
+    other work runs, the figures later start at once.
+    """
+    import io
+
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(1.0, 1.0))
+    ax.set_title("x")
+    ax.plot([0.0, 1.0], [0.0, 1.0])
+    fig.savefig(io.BytesIO(), format="png")
+    plt.close(fig)
 
 
 def plot_run(result, path=None, title=None):

@@ -7,6 +7,7 @@ to the results store, progress display and figures.
 from __future__ import annotations
 
 import json
+import threading
 import time
 from pathlib import Path
 
@@ -159,6 +160,13 @@ def reproduce(out="rockslide-study", quick=False, scheduler=None, workers=None, 
     specs = study_specs(quick)
     # one executor for every map: its workers start once
     executor = make_executor(scheduler, workers)
+    # the workers start first (they fork a process with one thread); the figures'
+    # matplotlib is then made ready in a thread while the sweeps run
+    executor.start()
+    from . import plot
+
+    drawing = threading.Thread(target=plot.prepare, daemon=True)
+    drawing.start()
     try:
         for (variant, slide), spec in specs.items():
             t1 = time.perf_counter()
@@ -170,6 +178,7 @@ def reproduce(out="rockslide-study", quick=False, scheduler=None, workers=None, 
     finally:
         if executor is not scheduler:
             executor.close()
+    drawing.join()
     t1 = time.perf_counter()
     figs = render_figures(figure_jobs(runs, maps, out), workers)
     timings["figures"] = time.perf_counter() - t1
