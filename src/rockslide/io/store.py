@@ -251,8 +251,15 @@ class RunStore:
         if self._journal is None:
             self._journal = open(self.path / JOURNAL, "a", encoding="utf-8")
         journal = self._journal
-        clean = {k: json_safe(v) for k, v in row.items()}
-        journal.write(json.dumps(clean) + "\n")
+        try:
+            # a row of plain finite values (a sweep's) is written as it is
+            line = json.dumps(row, allow_nan=False)
+            clean = dict(row)
+        except (TypeError, ValueError):
+            # NumPy scalars, or undefined (non-finite) numbers: written as strict JSON
+            clean = {k: json_safe(v) for k, v in row.items()}
+            line = json.dumps(clean)
+        journal.write(line + "\n")
         journal.flush()
         self._pending.append(clean)
         if self._rows is not None:
