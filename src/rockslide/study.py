@@ -160,14 +160,12 @@ def reproduce(out="rockslide-study", quick=False, scheduler=None, workers=None, 
     specs = study_specs(quick)
     # one executor for every map: its workers start once
     executor = make_executor(scheduler, workers)
-    # the workers start first (they fork a process with one thread); the figures'
-    # matplotlib is then made ready in a thread while the sweeps run
-    executor.start()
-    from . import plot
-
-    drawing = threading.Thread(target=plot.prepare, daemon=True)
-    drawing.start()
     try:
+        # the workers start first (they fork a process with one thread); the figures'
+        # matplotlib is then made ready in a thread while the sweeps run
+        executor.start()
+        drawing = threading.Thread(target=_prepare_drawing, daemon=True)
+        drawing.start()
         for (variant, slide), spec in specs.items():
             t1 = time.perf_counter()
             name = f"{variant}-{'slide' if slide else 'no-slide'}"
@@ -189,6 +187,16 @@ def reproduce(out="rockslide-study", quick=False, scheduler=None, workers=None, 
     thresholds = {f"{v}-{'slide' if s else 'no-slide'}": m.to_json() for (v, s), m in maps.items()}
     (out / "thresholds.json").write_text(json.dumps(thresholds, indent=1))
     return {"checks": checks, "timings": timings, "figures": [str(f) for f in figs], "maps": maps}
+
+
+def _prepare_drawing() -> None:
+    """:func:`rockslide.plot.prepare`, quietly: a failure there shows where the figures are drawn."""
+    from . import plot
+
+    try:
+        plot.prepare()
+    except Exception:  # noqa: BLE001 (reported by the drawing itself)
+        pass
 
 
 def figure_jobs(runs, maps, out: Path) -> list:
