@@ -2,8 +2,28 @@
 
 import subprocess
 import sys
+import types
+
+import pytest
 
 import rockslide._cache as cache
+
+linux = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="helpers run on Linux only")
+
+
+@pytest.fixture
+def pid_file(tmp_path, monkeypatch):
+    path = tmp_path / "helper.pid"
+    monkeypatch.setattr(cache, "HELPER_PID", path)
+    return path
+
+
+def _fake_popen(started):
+    def popen(args, **kwargs):
+        started.append((args, kwargs))
+        return types.SimpleNamespace(pid=424242)
+
+    return popen
 
 
 def test_compile_helper_runs_the_reference_loop_and_ends():
@@ -13,22 +33,51 @@ def test_compile_helper_runs_the_reference_loop_and_ends():
     assert proc.stdout == "" and proc.stderr == ""
 
 
-def test_no_helper_when_asked_for_none_or_one_core(monkeypatch):
+@linux
+def test_no_helper_when_asked_for_none_or_one_core(monkeypatch, pid_file):
     started = []
-    monkeypatch.setattr(cache.subprocess, "Popen", lambda *a, **k: started.append(a))
+    monkeypatch.setattr(cache.subprocess, "Popen", _fake_popen(started))
     monkeypatch.setenv("ROCKSLIDE_COMPILE_HELPER", "0")
     cache._start_compile_helper()
     monkeypatch.setenv("ROCKSLIDE_COMPILE_HELPER", "1")
     monkeypatch.setattr(cache.os, "cpu_count", lambda: 1)
     cache._start_compile_helper()
-    assert started == []
+    assert started == [] and not pid_file.exists()
     monkeypatch.setattr(cache.os, "cpu_count", lambda: 2)
     cache._start_compile_helper()
-    assert len(started) == 1 and started[0][0][1:] == ["-m", "rockslide._compile_helper"]
+    ((args, kwargs),) = started
+    assert args[1:] == ["-m", "rockslide._compile_helper"]
+    # it imports this package and starts no helper of its own
+    assert kwargs["env"]["ROCKSLIDE_COMPILE_HELPER"] == "0"
+    assert kwargs["env"]["PYTHONPATH"].split(":")[0] == str(cache.ROOT.parent)
+    assert pid_file.read_text() == "424242"
+    # one at a time: a second start while the first is starting starts nothing
+    cache._start_compile_helper()
+    assert len(started) == 1
 
 
-def test_a_fresh_stamp_starts_no_helper(monkeypatch):
+@linux
+def test_clearing_ends_a_running_helper_and_nothing_else(pid_file):
+    sleeper = [sys.executable, "-c", "import time; time.sleep(60)"]
+    helper = subprocess.Popen([*sleeper, "rockslide._compile_helper"])
+    other = subprocess.Popen(sleeper)
+    try:
+        pid_file.write_text(str(other.pid))  # a stale file naming another process: left alone
+        assert cache._helper_pid() == 0
+        cache._stop_helper()
+        assert other.poll() is None and not pid_file.exists()
+        pid_file.write_text(str(helper.pid))
+        assert cache._helper_pid() == helper.pid
+        cache._stop_helper()
+        assert helper.wait(timeout=5) != 0 and not pid_file.exists()
+    finally:
+        for p in (helper, other):
+            p.kill()
+            p.wait()
+
+
+def test_a_fresh_stamp_starts_no_helper(monkeypatch, pid_file):
     started = []
-    monkeypatch.setattr(cache.subprocess, "Popen", lambda *a, **k: started.append(a))
+    monkeypatch.setattr(cache.subprocess, "Popen", _fake_popen(started))
     cache.ensure_fresh_cache()  # the stamp matches the sources: nothing is cleared or started
-    assert started == []
+    assert started == [] and not pid_file.exists()

@@ -12,12 +12,18 @@ from __future__ import annotations
 
 import hashlib
 import os
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent
 STAMP = ROOT / "__pycache__" / "rockslide-kernels.stamp"
+#: the process id of a compile helper that may be running (see :mod:`rockslide._compile_helper`)
+HELPER_PID = ROOT / "__pycache__" / "rockslide-helper.pid"
+#: a helper's process id file younger than this (s) is taken as a helper being started
+HELPER_STARTING = 5.0
 
 
 def _fingerprint() -> str:
@@ -33,6 +39,8 @@ def ensure_fresh_cache() -> None:
         fp = _fingerprint()
         if STAMP.exists() and STAMP.read_text() == fp:
             return
+        # a helper still compiling the sources it loaded would write stale kernels after the clearing
+        _stop_helper()
         for pattern in ("*.nbi", "*.nbc"):
             for f in ROOT.rglob(pattern):
                 f.unlink(missing_ok=True)
@@ -44,15 +52,73 @@ def ensure_fresh_cache() -> None:
     _start_compile_helper()
 
 
+def _helper_pid() -> int:
+    """The process id of a running compile helper, 0 if none (Linux: checked against its command line)."""
+    try:
+        pid = int(HELPER_PID.read_text().strip() or "0")
+        return pid if pid > 0 and b"rockslide._compile_helper" in Path(f"/proc/{pid}/cmdline").read_bytes() else 0
+    except (OSError, ValueError):
+        return 0
+
+
+def _stop_helper() -> None:
+    """End a running compile helper, and wait until it can write no more (5 s at most)."""
+    pid = _helper_pid()
+    if pid and pid != os.getpid():
+        try:
+            os.kill(pid, signal.SIGKILL)
+        except OSError:
+            pass
+        deadline = time.monotonic() + 5.0
+        while _helper_pid() == pid and time.monotonic() < deadline:
+            time.sleep(0.01)
+    HELPER_PID.unlink(missing_ok=True)
+
+
+def helper_done() -> None:
+    """Called by the helper as it ends: its process id file goes (if it is still its own)."""
+    try:
+        if int(HELPER_PID.read_text().strip() or "0") == os.getpid():
+            HELPER_PID.unlink(missing_ok=True)
+    except (OSError, ValueError):
+        return
+
+
 def _start_compile_helper() -> None:
-    """Start the process that compiles the kernels the first run needs last (a cleared cache, two cores)."""
+    """Start the process that compiles the kernels the first run needs last (a cleared cache, two cores).
+
+    On Linux only, where a helper can be recognised and stopped; one at a time.
+    """
     if os.environ.get("ROCKSLIDE_COMPILE_HELPER", "1") == "0" or (os.cpu_count() or 1) < 2:
         return
-    env = dict(os.environ, ROCKSLIDE_COMPILE_HELPER="0")  # it starts no helper of its own
+    if not sys.platform.startswith("linux"):
+        return
     try:
-        subprocess.Popen(
+        fd = os.open(HELPER_PID, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+    except FileExistsError:
+        try:
+            starting = time.time() - HELPER_PID.stat().st_mtime < HELPER_STARTING
+        except OSError:
+            starting = False
+        if starting or _helper_pid():
+            return  # another process has started one
+        HELPER_PID.unlink(missing_ok=True)
+        try:
+            fd = os.open(HELPER_PID, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+        except OSError:
+            return
+    except OSError:
+        return
+    # it starts no helper of its own, and imports this very package
+    path = os.pathsep.join(p for p in (str(ROOT.parent), os.environ.get("PYTHONPATH", "")) if p)
+    env = dict(os.environ, ROCKSLIDE_COMPILE_HELPER="0", PYTHONPATH=path)
+    try:
+        proc = subprocess.Popen(
             [sys.executable, "-m", "rockslide._compile_helper"], env=env, stdin=subprocess.DEVNULL,
             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True,
         )  # fmt: skip
+        os.write(fd, str(proc.pid).encode())
     except OSError:
-        return  # no second process: the first run compiles everything itself
+        HELPER_PID.unlink(missing_ok=True)  # no second process: the first run compiles everything itself
+    finally:
+        os.close(fd)

@@ -254,11 +254,11 @@ class RunStore:
         try:
             # a row of plain finite values (a sweep's) is written as it is
             line = json.dumps(row, allow_nan=False)
-            clean = dict(row)
         except (TypeError, ValueError):
             # NumPy scalars, or undefined (non-finite) numbers: written as strict JSON
-            clean = {k: json_safe(v) for k, v in row.items()}
-            line = json.dumps(clean)
+            line = json.dumps({k: json_safe(v) for k, v in row.items()})
+        # kept as the journal holds it (what a reader of the journal after a kill gets)
+        clean = json.loads(line)
         journal.write(line + "\n")
         journal.flush()
         self._pending.append(clean)

@@ -134,6 +134,9 @@ class LocalExecutor:
             self._pool = ProcessPoolExecutor(
                 self.workers, mp_context=mp.get_context(method), initializer=_worker_init, initargs=(method != "fork",)
             )
+            if method == "fork":
+                # a forking pool forks all its workers at its first task: here, while this is the only thread
+                self._pool.submit(os.getpid).result()
         return self._pool
 
     def map_unordered(self, fn, tasks):
