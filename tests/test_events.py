@@ -86,7 +86,7 @@ def test_largest_tilt_is_the_turning_point_not_the_nearest_sample():
     K = np.zeros((2, NY))
     K[0, 2] = 1.0  # theta: s - s^2
     K[1, NQ + 2] = 1.0  # theta': 1 - 2 s
-    Pd = np.array([[1.0, -1.0], [-2.0, 0.0]])
+    Pd = kn.pad_dense(np.array([[1.0, -1.0], [-2.0, 0.0]]))
     stats = np.zeros(kn.NSTATS)
     # samples at 0.3 and 0.9 bracket the turning point; neither is the peak
     kn.track_tilt(0.0, 1.0, y0, K, Pd, 0.3, 0.9, 0.4, -0.8, np.empty(NY), np.empty(8), stats)
@@ -96,3 +96,12 @@ def test_largest_tilt_is_the_turning_point_not_the_nearest_sample():
     stats2 = np.zeros(kn.NSTATS)
     kn.track_tilt(0.0, 1.0, y0, K, Pd, 0.1, 0.3, 0.8, 0.4, np.empty(NY), np.empty(8), stats2)
     assert stats2[kn.ST_MAX_THETA] == 0.0
+
+
+def test_dense_output_wider_than_the_kernel_is_refused():
+    from rockslide.errors import ParameterError
+    from rockslide.integrate import kernel as kn
+
+    assert kn.pad_dense(np.ones((3, 4))).shape == (3, kn.PD_DEGREE)
+    with pytest.raises(ParameterError, match="Pd"):
+        kn.pad_dense(np.zeros((2, kn.PD_DEGREE + 1)))

@@ -40,6 +40,7 @@ from ..dynamics.state import (
     mode_of,
     s_index,
 )  # fmt: skip
+from ..errors import ParameterError
 from ..excitation import exc_eval
 from .events import (
     BRENT_MAX_ITER,
@@ -86,6 +87,18 @@ RESTART_FRACTION = 0.25
 RESTART_H_MIN = 1e-12
 #: columns of a tableau's dense-output coefficients ``Pd`` as the kernel takes them (powers theta^1..theta^8)
 PD_DEGREE = 8
+
+
+def pad_dense(Pd: np.ndarray) -> np.ndarray:
+    """A tableau's dense-output coefficients as the kernels take them: ``PD_DEGREE`` columns, the higher ones zero."""
+    Pd = np.asarray(Pd, dtype=float)
+    if Pd.ndim != 2 or Pd.shape[1] > PD_DEGREE:
+        raise ParameterError("Pd", f"shape {Pd.shape}", f"dense-output coefficients of at most {PD_DEGREE} columns (degree)")
+    out = np.zeros((Pd.shape[0], PD_DEGREE))
+    out[:, : Pd.shape[1]] = Pd
+    return out
+
+
 # Recorder.pos slots: rows written, time of the last one
 REC_N, REC_LAST = 0, 1
 # Bracket.tsub slots: the crossing's sub-interval [TA, TB], the step's start and size
@@ -384,11 +397,10 @@ def mass_weighted_removal(Gm, nrow, v0, v1, mi0, mi2, y, off):
 def dense_eval(y0, K, Pd, h, theta, out):
     """Dense output ``y(t0 + theta h) = y0 + h sum_i K_i sum_j Pd_ij theta^(j+1)``.
 
-    A ``Pd`` of ``PD_DEGREE`` columns (as :meth:`ExplicitRK.tableau` pads
-    it) is summed with the powers of ``theta`` computed once; any other
-    width term by term (the same products and sums in the same order).
+    ``Pd`` has ``PD_DEGREE`` columns (:func:`pad_dense`): the powers of
+    ``theta`` are computed once and each row is summed unrolled.
     """
-    ns, nd = Pd.shape
+    ns = Pd.shape[0]
     for m in range(NY):
         out[m] = y0[m]
     p1 = theta
@@ -400,21 +412,14 @@ def dense_eval(y0, K, Pd, h, theta, out):
     p7 = p6 * theta
     p8 = p7 * theta
     for i in range(ns):
-        if nd == PD_DEGREE:
-            w = Pd[i, 0] * p1
-            w += Pd[i, 1] * p2
-            w += Pd[i, 2] * p3
-            w += Pd[i, 3] * p4
-            w += Pd[i, 4] * p5
-            w += Pd[i, 5] * p6
-            w += Pd[i, 6] * p7
-            w += Pd[i, 7] * p8
-        else:
-            w = 0.0
-            p = theta
-            for j in range(nd):
-                w += Pd[i, j] * p
-                p *= theta
+        w = Pd[i, 0] * p1
+        w += Pd[i, 1] * p2
+        w += Pd[i, 2] * p3
+        w += Pd[i, 3] * p4
+        w += Pd[i, 4] * p5
+        w += Pd[i, 5] * p6
+        w += Pd[i, 6] * p7
+        w += Pd[i, 7] * p8
         if w != 0.0:
             hw = h * w
             for m in range(NY):

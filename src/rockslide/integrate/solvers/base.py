@@ -13,7 +13,7 @@ import math
 import numpy as np
 
 from ...errors import ParameterError, check_positive
-from ..kernel import PD_DEGREE, Control, Tableau
+from ..kernel import Control, Tableau, pad_dense
 
 #: the smallest step (s): below it an adaptive step has failed
 H_MIN = 1e-14
@@ -54,10 +54,7 @@ class ExplicitRK:
     def tableau(self) -> Tableau:
         ns = len(self.b)
         e3 = np.zeros(ns) if self.e3 is None else self.e3
-        # the kernel evaluates PD_DEGREE powers of x, unrolled: the higher ones weigh zero
-        Pd = np.zeros((ns, PD_DEGREE))
-        Pd[:, : self.Pd.shape[1]] = self.Pd
-        return Tableau(self.A, self.b, self.c, self.e, e3, Pd, ns if self.n_step is None else int(self.n_step))
+        return Tableau(self.A, self.b, self.c, self.e, e3, pad_dense(self.Pd), ns if self.n_step is None else int(self.n_step))
 
     def control(self, excitation_step: float) -> Control:
         """The kernel's step control for an excitation's step bound."""
