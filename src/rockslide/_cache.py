@@ -52,12 +52,20 @@ def ensure_fresh_cache() -> None:
     _start_compile_helper()
 
 
+def _pid_in_file() -> int:
+    """The process id the helper's file names (0: no file, or none in it yet)."""
+    try:
+        return int(HELPER_PID.read_text().strip() or "0")
+    except (OSError, ValueError):
+        return 0
+
+
 def _helper_pid() -> int:
     """The process id of a running compile helper, 0 if none (Linux: checked against its command line)."""
+    pid = _pid_in_file()
     try:
-        pid = int(HELPER_PID.read_text().strip() or "0")
         return pid if pid > 0 and b"rockslide._compile_helper" in Path(f"/proc/{pid}/cmdline").read_bytes() else 0
-    except (OSError, ValueError):
+    except OSError:
         return 0
 
 
@@ -77,11 +85,8 @@ def _stop_helper() -> None:
 
 def helper_done() -> None:
     """Called by the helper as it ends: its process id file goes (if it is still its own)."""
-    try:
-        if int(HELPER_PID.read_text().strip() or "0") == os.getpid():
-            HELPER_PID.unlink(missing_ok=True)
-    except (OSError, ValueError):
-        return
+    if _pid_in_file() == os.getpid():
+        HELPER_PID.unlink(missing_ok=True)
 
 
 def _start_compile_helper() -> None:
