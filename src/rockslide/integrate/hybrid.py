@@ -368,15 +368,20 @@ class _Run:
 
     def flush_log(self):
         """The compiled loop's event rows as :class:`Event` objects."""
-        buf, n = self.lg.buf, int(self.lg.pos[0])
-        for row in buf[:n]:
-            t, kind, k = float(row[lp.LG_T]), lp.KINDS[int(row[lp.LG_KIND])], int(row[lp.LG_SITE])
+        n = int(self.lg.pos[0])
+        names = [site.name for site in self.model.sites]
+        # (one conversion to Python floats for all rows: a float() per field costs more than the run's events)
+        for row in self.lg.buf[:n].tolist():
+            t, kind, k = row[lp.LG_T], lp.KINDS[int(row[lp.LG_KIND])], int(row[lp.LG_SITE])
+            site = None if k < 0 else names[k]
             if kind == "impact":
-                self.log(t, kind, k, omega_before=float(row[lp.LG_W_BEFORE]), omega_after=float(row[lp.LG_W_AFTER]),
-                         impulse=(float(row[lp.LG_PN]), float(row[lp.LG_PT])), energy_lost=float(row[lp.LG_LOST]),
-                         regime="slide" if row[lp.LG_REGIME] == REG_SLIDE else "stick")  # fmt: skip
+                self.events.append(
+                    Event(t, kind, site, omega_before=row[lp.LG_W_BEFORE], omega_after=row[lp.LG_W_AFTER],
+                          impulse=(row[lp.LG_PN], row[lp.LG_PT]), energy_lost=row[lp.LG_LOST],
+                          regime="slide" if row[lp.LG_REGIME] == REG_SLIDE else "stick")
+                )  # fmt: skip
             else:
-                self.log(t, kind, None if k < 0 else k)
+                self.events.append(Event(t, kind, site))
         self.lg.pos[0] = 0
 
     # --- the reference loop --------------------------------------------------------

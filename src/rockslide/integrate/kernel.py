@@ -35,6 +35,7 @@ from ..dynamics.state import (
     P_G,
     P_I,
     P_M,
+    SEATED,
     STICK,
     holds_pull,
     mode_of,
@@ -596,6 +597,37 @@ def _stages(i0, i1, t, h, y, K, A, c, cs, sig, feat, P, S, frc, ytmp, yd, lam, w
 
 
 @njit(cache=True, _nrt=False)
+def error_norm(K, e, e3, n_step, y, ynew, h, atol, rtol, em, em3):
+    """The scaled error of a step from ``y`` to ``ynew`` (accepted at 1 or less).
+
+    RMS of the estimate ``h sum_i e_i K_i`` scaled by ``atol + rtol max(|y|, |ynew|)``;
+    with a second estimate ``e3`` (not all zero), DOP853's combination
+    ``err5^2 / sqrt(err5^2 + 0.01 err3^2)`` (equal to err5 without it).
+    ``em``, ``em3``: scratch.
+    """
+    for m in range(NERR):
+        em[m] = 0.0
+        em3[m] = 0.0
+    for i in range(n_step):
+        ei = e[i]
+        e3i = e3[i]
+        for m in range(NERR):
+            em[m] += ei * K[i, m]
+            em3[m] += e3i * K[i, m]
+    err5 = 0.0
+    err3 = 0.0
+    for m in range(NERR):
+        scale = atol + rtol * max(abs(y[m]), abs(ynew[m]))
+        r = h * em[m] / scale
+        r3 = h * em3[m] / scale
+        err5 += r * r
+        err3 += r3 * r3
+    if err3 == 0.0:
+        return math.sqrt(err5 / ERR_DIM)
+    return err5 / math.sqrt((err5 + 0.01 * err3) * ERR_DIM)
+
+
+@njit(cache=True, _nrt=False)
 def advance(y, t, t_end, h, con, P, S, frc, tab, ctl, rec, br, sc):
     """Step the contact state ``con`` from ``(t, y)`` towards ``t_end``.
 
@@ -655,6 +687,13 @@ def advance(y, t, t_end, h, con, P, S, frc, tab, ctl, rec, br, sc):
     # step's end are the first stage of the next step (explicit RK: c[0] = 0)
     for m in range(NY):
         k0[m] = yd[m]
+    # the seated body rests on the base: its rates are zero (accelerations), and so are
+    # the stages; a step is its event samples alone, with the same values as the sums give
+    seated = mode_of(cs)[0] == SEATED
+    if seated:
+        for i in range(ns):
+            for m in range(NY):
+                K[i, m] = 0.0
     if h < 0.0:
         # the first step after a switch.  Rocking on a pivot: after an impact the
         # released site comes down again within about 2 |theta'| / |theta''|; a
@@ -692,61 +731,45 @@ def advance(y, t, t_end, h, con, P, S, frc, tab, ctl, rec, br, sc):
         room = 1.0 if rec.save_dt <= 0.0 else 2.0 + math.ceil(h / rec.save_dt)
         if pos[REC_N] + room > buf.shape[0]:
             return BUFFER_FULL, t, max(h, h_free)
-        # stages
-        for m in range(NY):
-            K[0, m] = k0[m]
-        # (np.int64: a literal 1 would compile _stages a second time)
-        _stages(np.int64(1), n_step, t, h, y, K, A, c, cs, sig, feat, P, S, frc, ytmp, yd, lam, wk)
-        for m in range(NY):
-            ynew[m] = y[m]
-        for i in range(n_step):
-            hb = h * b[i]
+        if seated:
             for m in range(NY):
-                ynew[m] += hb * K[i, m]
-        ok = True
-        for m in range(NY):
-            if not math.isfinite(ynew[m]):
-                ok = False
-        if ctl.adaptive:
-            # RMS of the scaled estimate; with a second estimate e3, DOP853's
-            # combination err5^2 / sqrt(err5^2 + 0.01 err3^2) (equal to err5 without it)
-            for m in range(NERR):
-                em[m] = 0.0
-                em3[m] = 0.0
-            for i in range(n_step):
-                ei = e[i]
-                e3i = e3[i]
-                for m in range(NERR):
-                    em[m] += ei * K[i, m]
-                    em3[m] += e3i * K[i, m]
-            err5 = 0.0
-            err3 = 0.0
-            for m in range(NERR):
-                scale = ctl.atol + ctl.rtol * max(abs(y[m]), abs(ynew[m]))
-                r = h * em[m] / scale
-                r3 = h * em3[m] / scale
-                err5 += r * r
-                err3 += r3 * r3
-            if err3 == 0.0:
-                err = math.sqrt(err5 / ERR_DIM)
-            else:
-                err = err5 / math.sqrt((err5 + 0.01 * err3) * ERR_DIM)
-            if not ok or not math.isfinite(err):
-                err = ERR_FAILED
-            if err > 1.0:
-                stats[ST_REJECTED] += 1.0
-                h *= max(FAC_MIN, SAFETY * err ** (-expo))
-                if h < ctl.h_min:
-                    return STEP_FAILED, t, h
-                continue
-            fac = FAC_MAX if err == 0.0 else min(FAC_MAX, max(FAC_MIN, SAFETY * err ** (-expo)))
+                ynew[m] = y[m]
+            fac = FAC_MAX if ctl.adaptive else 1.0
         else:
-            if not ok:
-                return STEP_FAILED, t, h
-            fac = 1.0
+            # stages
+            for m in range(NY):
+                K[0, m] = k0[m]
+            # (np.int64: a literal 1 would compile _stages a second time)
+            _stages(np.int64(1), n_step, t, h, y, K, A, c, cs, sig, feat, P, S, frc, ytmp, yd, lam, wk)
+            for m in range(NY):
+                ynew[m] = y[m]
+            for i in range(n_step):
+                hb = h * b[i]
+                for m in range(NY):
+                    ynew[m] += hb * K[i, m]
+            ok = True
+            for m in range(NY):
+                if not math.isfinite(ynew[m]):
+                    ok = False
+            if ctl.adaptive:
+                err = error_norm(K, e, e3, n_step, y, ynew, h, ctl.atol, ctl.rtol, em, em3)
+                if not ok or not math.isfinite(err):
+                    err = ERR_FAILED
+                if err > 1.0:
+                    stats[ST_REJECTED] += 1.0
+                    h *= max(FAC_MIN, SAFETY * err ** (-expo))
+                    if h < ctl.h_min:
+                        return STEP_FAILED, t, h
+                    continue
+                fac = FAC_MAX if err == 0.0 else min(FAC_MAX, max(FAC_MIN, SAFETY * err ** (-expo)))
+            else:
+                if not ok:
+                    return STEP_FAILED, t, h
+                fac = 1.0
         tn = t + h
         # the stages of the dense output (from the step's own stages, before ynew is projected)
-        _stages(n_step, ns, t, h, y, K, A, c, cs, sig, feat, P, S, frc, ytmp, yd, lam, wk)
+        if not seated:
+            _stages(n_step, ns, t, h, y, K, A, c, cs, sig, feat, P, S, frc, ytmp, yd, lam, wk)
         res = project(cs, feat, ynew, P, S, wk)
         # event samples: start, n_sub interior points on the dense output, end
         for k in range(NEV):
@@ -758,7 +781,11 @@ def advance(y, t, t_end, h, con, P, S, frc, tab, ctl, rec, br, sc):
         for j in range(1, nsamp):
             if j < nsamp - 1:
                 th = j / (n_sub + 1.0)
-                dense_eval(y, K, Pd, h, th, ytmp)
+                if seated:
+                    for m in range(NY):
+                        ytmp[m] = y[m]
+                else:
+                    dense_eval(y, K, Pd, h, th, ytmp)
                 aX, aY = exc_eval(t + th * h, ekind, epar, etab)
                 pen, pull, cone = event_values(cs, sig, feat, ytmp, aX, aY, P, S, enabled, con.touch_arm, g, yd, lam, wk)
                 ths[j] = abs(ytmp[2])
