@@ -5,10 +5,13 @@ import os
 import subprocess
 import sys
 
+import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 import rockslide as rs
-from rockslide.io.store import LOCK, META, VERSION, RunStore
+from rockslide.io.store import JOURNAL, LOCK, META, VERSION, RunStore
 
 INPUTS = {"kind": "test", "a": 1}
 
@@ -130,3 +133,30 @@ def test_inputs_that_make_no_sense_are_refused():
     from rockslide.cli import main
 
     assert main(["map", "--amin", "-5", "--fmin", "0.5", "--fmax", "0.5"]) == 2
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(
+    st.dictionaries(
+        st.text(max_size=8),
+        st.one_of(
+            st.text(), st.integers(), st.floats(), st.booleans(), st.none(),
+            st.floats(allow_nan=False).map(np.float64), st.integers(-5, 5).map(np.int64),
+        ),  # fmt: skip
+        max_size=8,
+    )
+)
+def test_a_row_kept_in_memory_is_the_row_a_reader_of_the_journal_gets(tmp_path, values):
+    # the rows the store folds into its parts are those a reader after a kill would read,
+    # value for value and type for type, whether written as they are or made strict JSON
+    store = RunStore(tmp_path / f"s{abs(hash(json.dumps(list(values))))}.parquet", INPUTS, overwrite=True)
+    data = {"frequency": 1.0, "amplitude": 2.0, **values}
+    try:
+        store.append(data)
+        read = json.loads((store.path / JOURNAL).read_text().splitlines()[-1])
+        kept = store._pending[-1]
+    finally:
+        store.close()
+    assert list(kept) == list(read)
+    for k in read:
+        assert type(kept[k]) is type(read[k]) and (kept[k] == read[k]), k

@@ -90,6 +90,20 @@ def json_safe(v):
     return v
 
 
+#: the types that JSON writes and reads back as they were (a float only if finite)
+_PLAIN = (str, int, float, bool, type(None))
+
+
+def _plain(row: dict) -> bool:
+    """Whether a row is one JSON reads back unchanged: text keys, values of exactly the
+    types of ``_PLAIN`` (not subclasses, as NumPy's float64 is), finite numbers."""
+    for k, v in row.items():
+        t = type(v)
+        if type(k) is not str or t not in _PLAIN or (t is float and not math.isfinite(v)):
+            return False
+    return True
+
+
 class RunStore:
     """Rows of one sweep in a directory ``path`` (conventionally ``*.parquet``)."""
 
@@ -251,14 +265,15 @@ class RunStore:
         if self._journal is None:
             self._journal = open(self.path / JOURNAL, "a", encoding="utf-8")
         journal = self._journal
-        try:
-            # a row of plain finite values (a sweep's) is written as it is
+        # kept as the journal holds it (what a reader of the journal after a kill gets)
+        if _plain(row):
+            # a row of plain finite values (a sweep's) is written as it is, and reads back the same
             line = json.dumps(row, allow_nan=False)
-        except (TypeError, ValueError):
+            clean = dict(row)
+        else:
             # NumPy scalars, or undefined (non-finite) numbers: written as strict JSON
             line = json.dumps({k: json_safe(v) for k, v in row.items()})
-        # kept as the journal holds it (what a reader of the journal after a kill gets)
-        clean = json.loads(line)
+            clean = json.loads(line)
         journal.write(line + "\n")
         journal.flush()
         self._pending.append(clean)
