@@ -140,8 +140,13 @@ def test_inputs_that_make_no_sense_are_refused():
     st.dictionaries(
         st.text(max_size=8),
         st.one_of(
-            st.text(), st.integers(), st.floats(), st.booleans(), st.none(),
-            st.floats(allow_nan=False).map(np.float64), st.integers(-5, 5).map(np.int64),
+            st.text(),
+            st.integers(),
+            st.floats(),
+            st.booleans(),
+            st.none(),
+            st.floats(allow_nan=False).map(np.float64),
+            st.integers(-5, 5).map(np.int64),
         ),  # fmt: skip
         max_size=8,
     )

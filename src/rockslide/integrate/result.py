@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
@@ -33,13 +34,14 @@ from ..excitation import exc_eval
 from .kernel import COL_CS, COL_FEAT, COL_SIG, energy_terms
 
 
-@dataclass(frozen=True)
-class Event:
-    """One switch of the hybrid motion.
+class Event(NamedTuple):
+    """One switch of the hybrid motion (an immutable record).
 
     Impacts carry the angular velocity before and after, the impulse
     ``(P_n, P_t)`` at the impacting site (N s), the kinetic energy removed
-    (J) and the regime (``"stick"`` or ``"slide"``).
+    (J) and the regime (``"stick"`` or ``"slide"``).  (A named tuple: a run
+    near a threshold may log thousands of impacts, and a tuple is made in a
+    third of the time of a frozen class.)
     """
 
     t: float
