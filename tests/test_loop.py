@@ -18,7 +18,7 @@ from hypothesis import strategies as st
 
 import rockslide as rs
 from rockslide.contact.impact import Housner, Newton, Ratio, contact_frames
-from rockslide.contact.impact_kernels import O_PN, O_PT, O_REGIME, O_SEATED, apply_law
+from rockslide.contact.impact_kernels import O_PN, O_PT, O_REGIME, O_SEATED, apply_law, new_impact_work
 
 SINE = rs.Sine(11.0, 1.2)
 
@@ -170,7 +170,7 @@ def test_compiled_impact_laws_equal_python_laws(law, theta, v, mu, extra, both_t
     fr = np.array([[*f.r, *f.n, 0.0 if f.touching else 1.0] for f in frames])
     code, par = law.kernel()
     out = np.empty(7)
-    apply_law(code, np.array(par + (0.0,)), qd, Md, fr, j, -1 if pivot is None else pivot, mu, mu0, out)
+    apply_law(code, np.array(par + (0.0,)), qd, Md, fr, j, -1 if pivot is None else pivot, mu, mu0, out, new_impact_work())
     scale = 1.0 + np.max(np.abs(qd))
     np.testing.assert_allclose(out[:3], ref.v, rtol=0, atol=1e-9 * scale)
     pscale = model.body.M * scale

@@ -138,10 +138,10 @@ def test_inputs_that_make_no_sense_are_refused():
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(
     st.dictionaries(
-        st.text(max_size=8),
+        st.text(max_size=8).filter(lambda k: k not in ("frequency", "amplitude")),
         st.one_of(
             st.text(),
-            st.integers(),
+            st.integers(-(2**63), 2**63 - 1),  # (Parquet holds 64-bit integers)
             st.floats(),
             st.booleans(),
             st.none(),

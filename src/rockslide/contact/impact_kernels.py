@@ -12,12 +12,14 @@ Python only (``kernel()`` is ``None``) runs in the Python loop.
 Every law writes ``out = (X', Y', theta', P_n, P_t, regime, seated)``:
 the velocities after, the impulse at the impacting site, ``regime`` 0 for
 stick and 1 for slide, ``seated`` 1 where both sites hold and the body
-stops on them.
+stops on them.  No law allocates: their work arrays come in an
+:class:`ImpactWork` bundle, made once per run by :func:`new_impact_work`.
 """
 
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 
 import numpy as np
 
@@ -43,8 +45,34 @@ O_V, O_PN, O_PT, O_REGIME, O_SEATED = 0, 3, 4, 5, 6
 N_OUT = 7
 REG_STICK, REG_SLIDE = 0.0, 1.0
 
+#: work arrays of the laws.  ``solve_rows``: rows ``D``, generalised impulse
+#: directions ``Gen``, a tangent ``T``, the system ``W`` with ``rhs``;
+#: ``least_norm_stop`` shares ``D``, ``W``, ``rhs`` and has ``z``;
+#: ``sticking_impact`` shares ``W``, ``rhs`` and has ``x``; ``plastic_outcome``:
+#: ``No``, ``Ps``; the velocities of ``stick_law`` and ``ratio_law``:
+#: ``v_law``; the Newton law's rows, targets, velocities and impulses:
+#: ``sites``, ``kinds``, ``fsite``, ``nof``, ``fs``, ``tgt``, ``v``, ``P``,
+#: ``Nj``, ``Tj``, ``Tk``.  (Each function's arrays are distinct from those
+#: of the functions it calls.)
+ImpactWork = namedtuple(
+    "ImpactWork",
+    ["D", "Gen", "T", "W", "rhs", "z", "x", "No", "Ps", "v_law", "sites", "kinds", "fsite", "nof", "fs", "tgt", "v",
+     "P", "Nj", "Tj", "Tk"],
+)  # fmt: skip
 
-@njit("void(f8[:, ::1], i8, b1, f8[::1])", cache=True)
+
+@njit(cache=True)
+def new_impact_work():
+    """Work arrays for the laws (:class:`ImpactWork`)."""
+    e = np.empty
+    i8 = np.int64
+    return ImpactWork(
+        e((4, 3)), e((4, 3)), e(3), e((4, 4)), e(4), e(4), e(4), e(3), e(4), e(3), e(4, dtype=i8), e(4, dtype=i8),
+        e(2, dtype=i8), e(2, dtype=i8), e(2), e(4), e(3), e(4), e(3), e(3), e(3),
+    )  # fmt: skip
+
+
+@njit("void(f8[:, ::1], i8, b1, f8[::1])", cache=True, _nrt=False)
 def contact_row(fr, k, tangential, d):
     """``N_k = (n, r x n)`` (or ``T_k`` with ``t`` = ``n`` turned by -90 degrees) into ``d``."""
     nx, ny = fr[k, 2], fr[k, 3]
@@ -54,12 +82,12 @@ def contact_row(fr, k, tangential, d):
     d[2] = fr[k, 0] * dy - fr[k, 1] * dx
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _dot3(a, b):
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def kinetic(v, Md):
     """``v^T M v / 2`` for the diagonal ``M = diag(Md)``."""
     return 0.5 * (Md[0] * v[0] * v[0] + Md[1] * v[1] * v[1] + Md[2] * v[2] * v[2])
@@ -67,7 +95,7 @@ def kinetic(v, Md):
 
 # explicit types here and below: the sizes are constants at the call sites, and
 # Numba would otherwise compile these once per constant
-@njit("b1(f8[:, ::1], f8[::1], i8, f8[::1])", cache=True)
+@njit("b1(f8[:, ::1], f8[::1], i8, f8[::1])", cache=True, _nrt=False)
 def solve_small(W, rhs, n, x):
     """``W[:n, :n] x = rhs[:n]`` by Gaussian elimination with partial pivoting.
 
@@ -102,18 +130,16 @@ def solve_small(W, rhs, n, x):
     return True
 
 
-@njit("b1(f8[::1], f8[::1], f8[:, ::1], i8[::1], i8[::1], i8, f8[::1], i8[::1], f8[::1], f8, f8[::1], f8[::1])", cache=True)
-def solve_rows(qd, Md, fr, sites, kinds, n, target, fsite, fs, mu, v, P):
+@njit(cache=True, _nrt=False)
+def solve_rows(qd, Md, fr, sites, kinds, n, target, fsite, fs, mu, v, P, iw):
     """Impulses on ``n`` rows that give the ``target`` row velocities after.
 
     Row ``i`` is the normal (``kinds[i] == 0``) or tangential (1) row of
     site ``sites[i]``; a normal row of site ``fsite[f]`` carries a friction
     impulse ``fs[f] mu`` times its own (``fsite[f] < 0``: none).  Writes
-    ``v`` (velocities after) and ``P``; ``False`` if singular.
+    ``v`` (velocities after) and ``P``; ``False`` if singular.  ``iw``: work arrays.
     """
-    D = np.empty((4, 3))
-    Gen = np.empty((4, 3))
-    T = np.empty(3)
+    D, Gen, T = iw.D, iw.Gen, iw.T
     for i in range(n):
         contact_row(fr, sites[i], kinds[i] == 1, D[i])
         for m in range(3):
@@ -124,8 +150,7 @@ def solve_rows(qd, Md, fr, sites, kinds, n, target, fsite, fs, mu, v, P):
                     contact_row(fr, sites[i], True, T)
                     for m in range(3):
                         Gen[i, m] += fs[f] * mu * T[m]
-    W = np.empty((4, 4))
-    rhs = np.empty(4)
+    W, rhs = iw.W, iw.rhs
     for a in range(n):
         for b in range(n):
             W[a, b] = D[a, 0] * Gen[b, 0] / Md[0] + D[a, 1] * Gen[b, 1] / Md[1] + D[a, 2] * Gen[b, 2] / Md[2]
@@ -140,21 +165,20 @@ def solve_rows(qd, Md, fr, sites, kinds, n, target, fsite, fs, mu, v, P):
     return True
 
 
-@njit(cache=True)
-def least_norm_stop(qd, Md, fr, j, P):
+@njit(cache=True, _nrt=False)
+def least_norm_stop(qd, Md, fr, j, P, iw):
     """Least-norm impulses ``(P_n, P_t)`` at j, then at the other site, that stop the body.
 
     ``D^T P = -M qd`` with the rows ``D = (N_j, T_j, N_o, T_o)``: ``P = D (D^T D)^-1 b``.
     """
-    D = np.empty((4, 3))
+    D = iw.D
     o = 1 - j
     contact_row(fr, j, False, D[0])
     contact_row(fr, j, True, D[1])
     contact_row(fr, o, False, D[2])
     contact_row(fr, o, True, D[3])
-    A = np.empty((4, 4))
-    b = np.empty(4)
-    z = np.zeros(4)
+    A, b, z = iw.W, iw.rhs, iw.z
+    z[:] = 0.0
     for a in range(3):
         for c in range(3):
             A[a, c] = D[0, a] * D[0, c] + D[1, a] * D[1, c] + D[2, a] * D[2, c] + D[3, a] * D[3, c]
@@ -165,14 +189,12 @@ def least_norm_stop(qd, Md, fr, j, P):
         P[i] = D[i, 0] * z[0] + D[i, 1] * z[1] + D[i, 2] * z[2]
 
 
-@njit(cache=True)
-def sticking_impact(qd, rx, ry, Md, v):
+@njit(cache=True, _nrt=False)
+def sticking_impact(qd, rx, ry, Md, v, iw):
     """Plastic sticking impact at the contact point ``r`` (rel. G): ``M dv = Jc^T P``, ``Jc v = 0``."""
     mi0 = 1.0 / Md[0]
     mi2 = 1.0 / Md[2]
-    W = np.empty((4, 4))
-    rhs = np.empty(4)
-    P = np.empty(4)
+    W, rhs, P = iw.W, iw.rhs, iw.x
     W[0, 0] = mi0 + mi2 * ry * ry
     W[0, 1] = -mi2 * ry * rx
     W[1, 0] = W[0, 1]
@@ -185,16 +207,16 @@ def sticking_impact(qd, rx, ry, Md, v):
     v[2] = qd[2] + mi2 * (-ry * P[0] + rx * P[1])
 
 
-@njit(cache=True)
-def plastic_outcome(qd, Md, fr, j, v_after, out):
+@njit(cache=True, _nrt=False)
+def plastic_outcome(qd, Md, fr, j, v_after, out, iw):
     """A plastic sticking law's outcome with velocities ``v_after``; both sites hold if the other is pushed in."""
     o = 1 - j
-    No = np.empty(3)
+    No = iw.No
     contact_row(fr, o, False, No)
     out[O_REGIME] = REG_STICK
     if fr[o, 4] <= GAP_CLOSE and _dot3(No, v_after) < -V_TOL:
-        P = np.empty(4)
-        least_norm_stop(qd, Md, fr, j, P)
+        P = iw.Ps
+        least_norm_stop(qd, Md, fr, j, P, iw)
         for m in range(3):
             out[O_V + m] = 0.0
         out[O_PN] = P[0]
@@ -211,16 +233,16 @@ def plastic_outcome(qd, Md, fr, j, v_after, out):
     out[O_SEATED] = 0.0
 
 
-@njit(cache=True)
-def stick_law(qd, Md, fr, j, out):
+@njit(cache=True, _nrt=False)
+def stick_law(qd, Md, fr, j, out, iw):
     """Housner: plastic sticking impact, angular momentum about the new pivot conserved."""
-    v = np.empty(3)
-    sticking_impact(qd, fr[j, 0], fr[j, 1], Md, v)
-    plastic_outcome(qd, Md, fr, j, v, out)
+    v = iw.v_law
+    sticking_impact(qd, fr[j, 0], fr[j, 1], Md, v, iw)
+    plastic_outcome(qd, Md, fr, j, v, out, iw)
 
 
-@njit(cache=True)
-def ratio_law(eta, qd, Md, fr, j, pivot, out):
+@njit(cache=True, _nrt=False)
+def ratio_law(eta, qd, Md, fr, j, pivot, out, iw):
     """``theta'+ = eta theta'-`` for a rotational impact, else Housner's."""
     rx, ry = fr[j, 0], fr[j, 1]
     rotational = False
@@ -229,10 +251,10 @@ def ratio_law(eta, qd, Md, fr, j, pivot, out):
         dy = ry - fr[pivot, 1]
         rotational = qd[2] * (-dy * fr[j, 2] + dx * fr[j, 3]) < 0.0
     if not rotational:
-        stick_law(qd, Md, fr, j, out)
+        stick_law(qd, Md, fr, j, out, iw)
         return
     w = eta * qd[2]
-    v = np.empty(3)
+    v = iw.v_law
     v[0] = w * ry
     v[1] = -w * rx
     v[2] = w
@@ -242,24 +264,23 @@ def ratio_law(eta, qd, Md, fr, j, pivot, out):
         c = math.sqrt(T_before / T_after)
         for m in range(3):
             v[m] *= c
-    plastic_outcome(qd, Md, fr, j, v, out)
+    plastic_outcome(qd, Md, fr, j, v, out, iw)
 
 
-@njit(cache=True)
-def _newton_single(E, qd, Md, fr, j, mu, mu0, out):
+@njit(cache=True, _nrt=False)
+def _newton_single(E, qd, Md, fr, j, mu, mu0, out, iw):
     """Newton at site j alone: ``(regime, v, P_n, P_t)`` into ``out``."""
-    sites = np.array([j, j])
-    kinds = np.array([0, 1])
-    nof = np.array([-1, -1])
-    fs = np.zeros(2)
-    tgt = np.zeros(4)
-    v = np.empty(3)
-    P = np.empty(4)
-    Nj = np.empty(3)
-    Tj = np.empty(3)
+    sites, kinds, nof, fs, tgt = iw.sites, iw.kinds, iw.nof, iw.fs, iw.tgt
+    v, P, Nj, Tj = iw.v, iw.P, iw.Nj, iw.Tj
+    sites[0] = sites[1] = j
+    kinds[0] = 0
+    kinds[1] = 1
+    nof[0] = nof[1] = -1
+    fs[:] = 0.0
+    tgt[:] = 0.0
     contact_row(fr, j, False, Nj)
     contact_row(fr, j, True, Tj)
-    if solve_rows(qd, Md, fr, sites, kinds, 2, tgt, nof, fs, mu, v, P):
+    if solve_rows(qd, Md, fr, sites, kinds, 2, tgt, nof, fs, mu, v, P, iw):
         pn, pt = P[0], P[1]
         # (unlimited friction, as in the no-slide model, always sticks)
         if (pn >= 0.0 and abs(pt) <= mu0 * pn * (1 + 1e-12)) or not math.isfinite(mu0):
@@ -272,12 +293,14 @@ def _newton_single(E, qd, Md, fr, j, mu, mu0, out):
         s = 1.0 if pt >= 0.0 else -1.0
     else:
         s = -1.0 if _dot3(Tj, qd) > 0.0 else 1.0
-    fsite = np.array([j, -1])
+    fsite = iw.fsite
+    fsite[0] = j
+    fsite[1] = -1
     fs[0] = s
     tgt[0] = -E * _dot3(Nj, qd)
-    if not solve_rows(qd, Md, fr, sites, kinds, 1, tgt, fsite, fs, mu, v, P):
+    if not solve_rows(qd, Md, fr, sites, kinds, 1, tgt, fsite, fs, mu, v, P, iw):
         # a degenerate sliding impulse: the plastic sticking one
-        sticking_impact(qd, fr[j, 0], fr[j, 1], Md, v)
+        sticking_impact(qd, fr[j, 0], fr[j, 1], Md, v, iw)
         dvx = Md[0] * (v[0] - qd[0])
         dvy = Md[1] * (v[1] - qd[1])
         nx, ny = fr[j, 2], fr[j, 3]
@@ -288,28 +311,22 @@ def _newton_single(E, qd, Md, fr, j, mu, mu0, out):
     if kinetic(v, Md) > kinetic(qd, Md) * (1.0 + 1e-9):
         # Newton's rule with a sliding impulse can make energy: that impact is taken plastic
         tgt[0] = 0.0
-        solve_rows(qd, Md, fr, sites, kinds, 1, tgt, fsite, fs, mu, v, P)
+        solve_rows(qd, Md, fr, sites, kinds, 1, tgt, fsite, fs, mu, v, P, iw)
     for m in range(3):
         out[O_V + m] = v[m]
     out[O_PN], out[O_PT], out[O_REGIME] = P[0], s * mu * P[0], REG_SLIDE
 
 
-@njit(cache=True)
-def _newton_two_sites(E, qd, Md, fr, j, mu, mu0, out):
+@njit(cache=True, _nrt=False)
+def _newton_two_sites(E, qd, Md, fr, j, mu, mu0, out, iw):
     """Newton with the other site pushed in: the regimes per site enumerated, sticking first."""
     o = 1 - j
-    Nj = np.empty(3)
+    Nj = iw.Nj
     contact_row(fr, j, False, Nj)
     vn_j = _dot3(Nj, qd)
     regs = (0.0, 1.0, -1.0)  # 0: stick, +-1: slide with the friction impulse along +-t
-    sites = np.empty(4, dtype=np.int64)
-    kinds = np.empty(4, dtype=np.int64)
-    tgt = np.empty(4)
-    fsite = np.empty(2, dtype=np.int64)
-    fs = np.empty(2)
-    v = np.empty(3)
-    P = np.empty(4)
-    Tk = np.empty(3)
+    sites, kinds, tgt, fsite, fs = iw.sites, iw.kinds, iw.tgt, iw.fsite, iw.fs
+    v, P, Tk = iw.v, iw.P, iw.Tk
     for a in range(3):
         for b in range(3):
             n = 0
@@ -335,9 +352,9 @@ def _newton_two_sites(E, qd, Md, fr, j, mu, mu0, out):
                 if E != 0.0:
                     continue
                 # both sticking with E = 0: the body stops; least-norm impulses
-                least_norm_stop(qd, Md, fr, j, P)
+                least_norm_stop(qd, Md, fr, j, P, iw)
                 v[:] = 0.0
-            elif not solve_rows(qd, Md, fr, sites, kinds, n, tgt, fsite, fs, mu, v, P):
+            elif not solve_rows(qd, Md, fr, sites, kinds, n, tgt, fsite, fs, mu, v, P, iw):
                 continue
             ok = True
             i = 0
@@ -367,29 +384,29 @@ def _newton_two_sites(E, qd, Md, fr, j, mu, mu0, out):
             out[O_SEATED] = 1.0 if abs(v[0]) <= 1e-8 and abs(v[1]) <= 1e-8 and abs(v[2]) <= 1e-8 else 0.0
             return
     # no consistent two-site impulse: the plastic limit, both sites hold
-    stick_law(qd, Md, fr, j, out)
+    stick_law(qd, Md, fr, j, out, iw)
 
 
-@njit(cache=True)
-def newton_law(E, qd, Md, fr, j, mu, mu0, out):
+@njit(cache=True, _nrt=False)
+def newton_law(E, qd, Md, fr, j, mu, mu0, out, iw):
     """Newton's restitution ``E`` with Coulomb friction; the other site takes an impulse if pushed in."""
     out[O_SEATED] = 0.0
-    _newton_single(E, qd, Md, fr, j, mu, mu0, out)
+    _newton_single(E, qd, Md, fr, j, mu, mu0, out, iw)
     o = 1 - j
-    No = np.empty(3)
+    No = iw.No
     contact_row(fr, o, False, No)
-    v = out[O_V : O_V + 3]
-    if not (fr[o, 4] <= GAP_CLOSE and _dot3(No, v) < -V_TOL):
+    if not (fr[o, 4] <= GAP_CLOSE and No[0] * out[O_V] + No[1] * out[O_V + 1] + No[2] * out[O_V + 2] < -V_TOL):
         return
-    _newton_two_sites(E, qd, Md, fr, j, mu, mu0, out)
+    _newton_two_sites(E, qd, Md, fr, j, mu, mu0, out, iw)
 
 
-@njit(cache=True)
-def apply_law(code, par, qd, Md, fr, j, pivot, mu, mu0, out):
-    """The law ``code`` with parameters ``par`` at site j (``pivot``: the site rocked on before, or -1)."""
+@njit(cache=True, _nrt=False)
+def apply_law(code, par, qd, Md, fr, j, pivot, mu, mu0, out, iw):
+    """The law ``code`` with parameters ``par`` at site j (``pivot``: the site rocked on before, or -1);
+    ``iw``: work arrays (:func:`new_impact_work`)."""
     if code == LAW_RATIO:
-        ratio_law(par[0], qd, Md, fr, j, pivot, out)
+        ratio_law(par[0], qd, Md, fr, j, pivot, out, iw)
     elif code == LAW_NEWTON:
-        newton_law(par[0], qd, Md, fr, j, mu, mu0, out)
+        newton_law(par[0], qd, Md, fr, j, mu, mu0, out, iw)
     else:
-        stick_law(qd, Md, fr, j, out)
+        stick_law(qd, Md, fr, j, out, iw)

@@ -37,6 +37,7 @@ from ..contact.impact_kernels import (
     apply_law,
     contact_row,
     kinetic,
+    new_impact_work,
 )  # fmt: skip
 from ..dynamics.state import FLIGHT, IDI, NQ, NSITE, OPEN, SEATED, SLIDING, SLIP, holds_pull, mode_of, s_index
 from . import kernel as kn
@@ -49,7 +50,16 @@ from .events import (
     EV_OVERTURN,
     EV_ROCKING,
 )  # fmt: skip
-from .modes import BELOW_BASE, CHOSEN, approaching_site, choose_state, rest_on_both, site_kinematics, stop_normal
+from .modes import (
+    BELOW_BASE,
+    CHOSEN,
+    approaching_site,
+    choose_state,
+    new_choose_work,
+    rest_on_both,
+    site_kinematics,
+    stop_normal,
+)  # fmt: skip
 
 #: more than STALL_COUNT switches each within STALL_DT seconds of the last: no progress
 STALL_DT = 1e-11
@@ -113,6 +123,35 @@ class Settings(NamedTuple):
     Md: np.ndarray
 
 
+class SwitchWork(NamedTuple):
+    """Work arrays of the switches, made once per call of :func:`run_hybrid` (no switch allocates):
+    ``cw`` those of the state choice (:func:`~rockslide.integrate.modes.new_choose_work`),
+    ``iw`` those of the impact laws (:func:`~rockslide.contact.impact_kernels.new_impact_work`),
+    the frame data ``fr`` of an impact (at the nearest features ``feat_any``), the velocities
+    ``qd`` before it, a contact row ``Nj``, the law's ``out``, and the state before a switch
+    (``old_cs``, ``old_sig``, ``old_feat``)."""
+
+    cw: tuple
+    iw: tuple
+    fr: np.ndarray
+    feat_any: np.ndarray
+    qd: np.ndarray
+    Nj: np.ndarray
+    out: np.ndarray
+    old_cs: np.ndarray
+    old_sig: np.ndarray
+    old_feat: np.ndarray
+
+
+@njit(cache=True)
+def new_switch_work():
+    """The :class:`SwitchWork` of one call of :func:`run_hybrid`."""
+    return SwitchWork(
+        new_choose_work(), new_impact_work(), np.empty((NSITE, 5)), np.full(NSITE, -1, dtype=np.int64), np.empty(3),
+        np.empty(3), np.empty(7), np.empty(NSITE, dtype=np.int64), np.empty(NSITE), np.empty(NSITE, dtype=np.int64),
+    )  # fmt: skip
+
+
 class Log(NamedTuple):
     """Event rows ``buf`` (columns ``LG_*``) and ``pos[0]``, the rows written."""
 
@@ -134,7 +173,7 @@ class Progress(NamedTuple):
 
 
 # explicit types: the kind is a constant at every call site (see kernel.mass_weighted_removal)
-@njit("i8(f8[:, ::1], f8[::1], f8, i8, i8)", cache=True)
+@njit("i8(f8[:, ::1], f8[::1], f8, i8, i8)", cache=True, _nrt=False)
 def _log(buf, pos, t, kind, site):
     """Append an event row ``(t, kind, site)`` to the log; returns its index."""
     n = int(pos[0])
@@ -146,7 +185,7 @@ def _log(buf, pos, t, kind, site):
     return n
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _save(rec, t, y, con):
     if rec.save_dt >= 0.0:
         kn.record_row(rec.buf, rec.pos, t, y, con.cs, con.sig, con.feat)
@@ -174,22 +213,20 @@ def _recent(pr, row, t):
     return c >= ZENO_COUNT and t - pr.zt[row, c % ZENO_COUNT] < ZENO_WINDOW
 
 
-@njit(cache=True)
-def _impact(j, cs, y, t, P, S, st, pr, lg):
-    """Site j closes: the impact law's velocities after into ``y`` (see ``_Run.impact``)."""
-    fr = np.empty((NSITE, 5))
-    feat = np.full(NSITE, -1, dtype=np.int64)
-    frame_data(S, y[0], y[1], y[2], feat, fr)
+@njit(cache=True, _nrt=False)
+def _impact(j, cs, y, t, P, S, st, pr, lg, ws):
+    """Site j closes: the impact law's velocities after into ``y`` (see ``_Run.impact``); ``ws``: :class:`SwitchWork`."""
+    fr, qd, Nj, out = ws.fr, ws.qd, ws.Nj, ws.out
+    frame_data(S, y[0], y[1], y[2], ws.feat_any, fr)
     _, pivot = mode_of(cs)
-    qd = y[NQ : NQ + 3].copy()
-    Nj = np.empty(3)
+    for m in range(3):
+        qd[m] = y[NQ + m]
     contact_row(fr, j, False, Nj)
     vn = Nj[0] * qd[0] + Nj[1] * qd[1] + Nj[2] * qd[2]
-    out = np.empty(7)
     if _recent(pr, j, t) or -vn < V_PLASTIC:
-        apply_law(st.plastic, st.plastic_par, qd, st.Md, fr, j, pivot, st.mu, st.mu0, out)
+        apply_law(st.plastic, st.plastic_par, qd, st.Md, fr, j, pivot, st.mu, st.mu0, out, ws.iw)
     else:
-        apply_law(st.law, st.law_par, qd, st.Md, fr, j, pivot, st.mu, st.mu0, out)
+        apply_law(st.law, st.law_par, qd, st.Md, fr, j, pivot, st.mu, st.mu0, out, ws.iw)
     for row in (j, NSITE):
         pr.zt[row, pr.zn[row] % ZENO_COUNT] = t
         pr.zn[row] += 1
@@ -200,7 +237,7 @@ def _impact(j, cs, y, t, P, S, st, pr, lg):
     slide = out[O_REGIME] == REG_SLIDE
     both = fr[0, 4] <= GAP_CLOSE and fr[1, 4] <= GAP_CLOSE
     if both and (seated or _recent(pr, NSITE, t) or abs(out[O_V + 2]) < st.omega_rest):
-        lost += rest_on_both(S, st.Md, y, slide and not seated)
+        lost += rest_on_both(S, st.Md, y, slide and not seated, ws.cw)
     y[IDI] += lost
     row = lg.buf[_log(lg.buf, lg.pos, t, K_IMPACT, j)]
     row[LG_W_BEFORE] = qd[2]
@@ -211,7 +248,7 @@ def _impact(j, cs, y, t, P, S, st, pr, lg):
     row[LG_REGIME] = out[O_REGIME]
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _log_transition(lg, t, old_cs, old_sig, cs, sig):
     """Log what changed between two contact states."""
     m_old, p_old = mode_of(old_cs)
@@ -230,11 +267,12 @@ def _log_transition(lg, t, old_cs, old_sig, cs, sig):
 
 
 @njit(cache=True, inline="always")
-def settle(con, y, t, closing, P, S, frc, st, pr, lg):
+def settle(con, y, t, closing, P, S, frc, st, pr, lg, ws):
     """Apply the impacts that are due, then choose a consistent state (in ``con``).
 
     ``closing``: the site whose gap event fired (-1: none).  Returns
     ``False`` (with ``pr.fail`` set) where no state is consistent.
+    ``ws``: work arrays (:class:`SwitchWork`).
     """
     first = closing  # the site that impacts at any approach speed
     if closing >= 0:
@@ -242,23 +280,25 @@ def settle(con, y, t, closing, P, S, frc, st, pr, lg):
         if 0.0 <= vn < V_PLASTIC:
             # it touches, leaving too slowly ever to clear the base: it rests on it
             # (and its normal velocity, now zero to round-off, is no approach)
-            y[IDI] += stop_normal(S, st.Md, y, closing)
+            y[IDI] += stop_normal(S, st.Md, y, closing, ws.cw)
             first = -1
-    old_cs = con.cs.copy()
-    old_sig = con.sig.copy()
-    old_feat = con.feat.copy()
+    old_cs, old_sig, old_feat = ws.old_cs, ws.old_sig, ws.old_feat
+    for k in range(NSITE):
+        old_cs[k] = con.cs[k]
+        old_sig[k] = con.sig[k]
+        old_feat[k] = con.feat[k]
     resolved = False
     for i in range(2 * NSITE + 2):
         j = approaching_site(S, y, first if i == 0 else -1)
         if j < 0:
             resolved = True
             break
-        _impact(j, old_cs, y, t, P, S, st, pr, lg)
+        _impact(j, old_cs, y, t, P, S, st, pr, lg, ws)
     if not resolved:
         _fail(pr, FAIL_IMPACTS, t, -1, 0.0)
         return False
     outcome, k, gap = choose_state(
-        y, t, old_cs, old_feat, P, S, frc.kind, frc.par, frc.tab, st.slide, st.acc_tol, con.cs, con.sig, con.feat
+        y, t, old_cs, old_feat, P, S, frc.kind, frc.par, frc.tab, st.slide, st.acc_tol, con.cs, con.sig, con.feat, ws.cw
     )
     if outcome != CHOSEN:
         _fail(pr, FAIL_BELOW_BASE if outcome == BELOW_BASE else FAIL_NONE_CONSISTENT, t, k, gap)
@@ -267,7 +307,7 @@ def settle(con, y, t, closing, P, S, frc, st, pr, lg):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _next_feature(S, k, f, y):
     """Feature after a face event: from the face to the end corner reached, or back."""
     if f != FACE:
@@ -277,8 +317,8 @@ def _next_feature(S, k, f, y):
 
 
 @njit(cache=True, inline="always")
-def switch(k, con, y, t, P, S, frc, st, pr, lg):
-    """Apply event k at ``(t, y)``: the next state in ``con`` and ``y``; ``SW_*``."""
+def switch(k, con, y, t, P, S, frc, st, pr, lg, ws):
+    """Apply event k at ``(t, y)``: the next state in ``con`` and ``y``; ``SW_*`` (``ws``: :class:`SwitchWork`)."""
     _, pivot = mode_of(con.cs)
     if k == EV_FALL or (k == EV_OVERTURN and not st.fall):
         _log(lg.buf, lg.pos, t, K_OVERTURN, pivot)
@@ -312,7 +352,7 @@ def switch(k, con, y, t, P, S, frc, st, pr, lg):
     elif EV_GAP <= k < EV_GAP + NSITE:
         closing = j
     n_impacts = pr.zn[NSITE]
-    if not settle(con, y, t, closing, P, S, frc, st, pr, lg):
+    if not settle(con, y, t, closing, P, S, frc, st, pr, lg, ws):
         return SW_FAILED
     if EV_LAMN <= k < EV_LAMN + NSITE and con.cs[j] == OPEN:
         # lam_n went negative (not merely to zero where a sliding state takes over)
@@ -325,7 +365,7 @@ def switch(k, con, y, t, P, S, frc, st, pr, lg):
     return SW_GO
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _set_enabled(con, P, pulled):
     """A pulled bilateral pivot is logged once: its lam_n events are then off."""
     _, pivot = mode_of(con.cs)
@@ -344,12 +384,20 @@ def run_hybrid(y, con, P, S, frc, tab, ctl, rec, rec_step, br, sc, st, lg, pr):
     after a pause, empty the buffer (or check the guards and raise the
     budgets) and call again with the same arguments.
     """
+    # the work arrays of the switches are made here; the loop itself runs without
+    # reference counting (it and everything it calls allocate nothing)
+    return _loop(y, con, P, S, frc, tab, ctl, rec, rec_step, br, sc, st, lg, pr, new_switch_work())
+
+
+@njit(cache=True, _nrt=False)
+def _loop(y, con, P, S, frc, tab, ctl, rec, rec_step, br, sc, st, lg, pr, ws):
+    """The body of :func:`run_hybrid`; ``ws``: the switches' work arrays (:class:`SwitchWork`)."""
     lp = pr.lp
     t = lp[LP_T]
     h = lp[LP_H]
     if lp[LP_STARTED] == 0.0:
         # (np.int64: a literal -1 would compile settle a second time)
-        if not settle(con, y, t, np.int64(-1), P, S, frc, st, pr, lg):
+        if not settle(con, y, t, np.int64(-1), P, S, frc, st, pr, lg, ws):
             return END_FAILED
         h = -st.h_first if ctl.adaptive else st.h_first
         _save(rec, t, y, con)
@@ -395,7 +443,7 @@ def run_hybrid(y, con, P, S, frc, tab, ctl, rec, rec_step, br, sc, st, lg, pr):
             _fail(pr, FAIL_STALL, t_e, -1, 0.0)
             return END_FAILED
         _copy(y_e, y)
-        sw = switch(k, con, y, t_e, P, S, frc, st, pr, lg)
+        sw = switch(k, con, y, t_e, P, S, frc, st, pr, lg, ws)
         if sw == SW_OVERTURNED:
             return END_OVERTURNED
         if sw == SW_FAILED:

@@ -30,6 +30,7 @@ its limit) is never chosen again at the same instant.
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 from dataclasses import dataclass
 
 import numpy as np
@@ -88,7 +89,7 @@ CHOSEN, BELOW_BASE, NONE_CONSISTENT = 0, 1, 2
 FD_TAU = 1e-6
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def approaching_site(S, y, closing):
     """The touching site approaching the base fastest (an impact is due), or -1.
 
@@ -105,7 +106,18 @@ def approaching_site(S, y, closing):
     return best
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always", _nrt=False)
+def _shifted_rate(S, k, y, yd, f, z, sgn):
+    """The gap rate of site k at ``q + sgn tau q'``, ``q' + sgn tau q''`` (``z``: scratch)."""
+    for m in range(NY):
+        z[m] = y[m]
+    for j in range(3):
+        z[j] = y[j] + sgn * FD_TAU * y[NQ + j]
+        z[NQ + j] = y[NQ + j] + sgn * FD_TAU * yd[NQ + j]
+    return site_kinematics(S, k, z, f)[2]
+
+
+@njit(cache=True, _nrt=False)
 def _normal_acc(S, k, y, yd, f, z):
     """Second derivative of the gap of site k along the motion ``yd``.
 
@@ -114,19 +126,12 @@ def _normal_acc(S, k, y, yd, f, z):
     along ``q + tau q'``, ``q' + tau q''``, which keeps the curvature
     terms (a corner sliding over a bump curves away from it).
     """
-    vals = np.empty(2)
-    for i in range(2):
-        sgn = 1.0 if i == 0 else -1.0
-        for m in range(NY):
-            z[m] = y[m]
-        for j in range(3):
-            z[j] = y[j] + sgn * FD_TAU * y[NQ + j]
-            z[NQ + j] = y[NQ + j] + sgn * FD_TAU * yd[NQ + j]
-        vals[i] = site_kinematics(S, k, z, f)[2]
-    return (vals[0] - vals[1]) / (2.0 * FD_TAU)
+    ahead = _shifted_rate(S, k, y, yd, f, z, 1.0)
+    behind = _shifted_rate(S, k, y, yd, f, z, -1.0)
+    return (ahead - behind) / (2.0 * FD_TAU)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _tangential_acc(S, k, y, yd, f):
     """Tangential acceleration of the body's material point at site k."""
     _, s1, _, nx, ny = closest_contact(S[k, f], y[0], y[1], y[2])
@@ -138,15 +143,18 @@ def _tangential_acc(S, k, y, yd, f):
     return ax * ny - ay * nx
 
 
-@njit(cache=True)
-def _consistent(cs, sig, feat, y, aX, aY, P, S, touching, rest, slide, acc_tol, wk, yd, lam, g, z):
+@njit(cache=True, _nrt=False)
+def _consistent(cs, sig, feat, y, aX, aY, P, S, slide, acc_tol, cw):
     """Whether the contact state ``(cs, sig, feat)`` is consistent at ``y`` (module docstring)."""
+    touching, rest, wk, yd, lam, g, z = cw.touching, cw.rest, cw.wk, cw.yd, cw.lam, cw.g, cw.z
     mode, _ = mode_of(cs)
     if mode == SEATED:
-        enabled = np.ones(NEV, dtype=np.bool_)
+        enabled = cw.enabled
+        enabled[:] = True
         enabled[EV_SEAT_SLIP] = slide
         # (the seated body has no open site: every site's event would be its gap)
-        event_values(cs, sig, feat, y, aX, aY, P, S, enabled, np.ones(NSITE, dtype=np.bool_), g, yd, lam, wk)
+        cw.touch_arm[:] = True
+        event_values(cs, sig, feat, y, aX, aY, P, S, enabled, cw.touch_arm, g, yd, lam, wk)
         ok = g[EV_UPLIFT] < 0.0 and g[EV_UPLIFT + 1] < 0.0 and g[EV_SEAT_LIFT] < 0.0
         return ok and (not slide or g[EV_SEAT_SLIP] < 0.0)
     accelerations(cs, sig, feat, y, aX, aY, P, S, yd, lam, wk)
@@ -170,40 +178,61 @@ def _consistent(cs, sig, feat, y, aX, aY, P, S, touching, rest, slide, acc_tol, 
     return True
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", _nrt=False)
 def _try(cs, sig, k_cs, s0, s1, ctx):
     """Set the candidate ``k_cs = (cs_A, cs_B)``, ``(s0, s1)`` in ``cs, sig``; whether it is consistent."""
-    feat, y, aX, aY, P, S, touching, rest, slide, acc_tol, wk, yd, lam, g, z = ctx
+    feat, y, aX, aY, P, S, slide, acc_tol, cw = ctx
     cs[0] = k_cs[0]
     cs[1] = k_cs[1]
     sig[0] = s0
     sig[1] = s1
-    return _consistent(cs, sig, feat, y, aX, aY, P, S, touching, rest, slide, acc_tol, wk, yd, lam, g, z)
+    return _consistent(cs, sig, feat, y, aX, aY, P, S, slide, acc_tol, cw)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _rocking(k, state):
     return (state, OPEN) if k == 0 else (OPEN, state)
 
 
+#: work arrays of a switch (:func:`new_choose_work`): the rates' ``wk``, rates
+#: ``yd``, forces ``lam``, event values ``g``, a shifted state ``z``; per site
+#: ``touching``, ``rest``, the tangential velocity ``vts``, site states ``cs_tmp``
+#: and slip directions ``sig0`` of a trial, event switches ``enabled`` and
+#: ``touch_arm``; frame data ``fr`` (at the nearest features ``feat_any``) and
+#: velocity rows ``Gm``
+ChooseWork = namedtuple(
+    "ChooseWork",
+    ["wk", "yd", "lam", "g", "z", "touching", "rest", "vts", "cs_tmp", "sig0", "enabled", "touch_arm", "fr", "feat_any",
+     "Gm"],
+)  # fmt: skip
+
+
 @njit(cache=True)
-def choose_state(y, t, old_cs, old_feat, P, S, kind, par, tab, slide, acc_tol, cs, sig, feat):
+def new_choose_work():
+    """Work arrays for :func:`choose_state`, :func:`rest_on_both` and :func:`stop_normal` (made once per run)."""
+    return ChooseWork(
+        new_work(), np.empty(NY), np.empty((NSITE, 2)), np.empty(NEV), np.empty(NY), np.zeros(NSITE, dtype=np.bool_),
+        np.zeros(NSITE, dtype=np.bool_), np.zeros(NSITE), np.zeros(NSITE, dtype=np.int64), np.zeros(NSITE),
+        np.ones(NEV, dtype=np.bool_), np.ones(NSITE, dtype=np.bool_), np.empty((NSITE, 5)),
+        np.full(NSITE, -1, dtype=np.int64), np.empty((2, 3)),
+    )  # fmt: skip
+
+
+@njit(cache=True, _nrt=False)
+def choose_state(y, t, old_cs, old_feat, P, S, kind, par, tab, slide, acc_tol, cs, sig, feat, cw):
     """A consistent contact state for ``(t, y)`` into ``cs, sig, feat``; ``y`` is projected onto it.
 
     Candidates are tried in the order of the module docstring.  Returns
     ``(outcome, site, gap)``: ``CHOSEN``; ``BELOW_BASE`` with the site and
     its gap; ``NONE_CONSISTENT`` with the touching sites as bits
-    (``1 << k``) in place of the site.
+    (``1 << k``) in place of the site.  ``cw``: work arrays (:func:`new_choose_work`).
     """
-    wk = new_work()
-    yd = np.empty(NY)
-    lam = np.empty((NSITE, 2))
-    g = np.empty(NEV)
-    z = np.empty(NY)
+    wk, yd, lam = cw.wk, cw.yd, cw.lam
     aX, aY = exc_eval(t, kind, par, tab)
-    touching = np.zeros(NSITE, dtype=np.bool_)
-    rest = np.zeros(NSITE, dtype=np.bool_)
-    vts = np.zeros(NSITE)
+    touching, rest, vts = cw.touching, cw.rest, cw.vts
+    touching[:] = False
+    rest[:] = False
+    vts[:] = 0.0
     for k in range(NSITE):
         keep = old_feat[k] if old_cs[k] != OPEN else -1
         f, gap, vn, vt = site_kinematics(S, k, y, keep)
@@ -227,7 +256,8 @@ def choose_state(y, t, old_cs, old_feat, P, S, kind, par, tab, slide, acc_tol, c
         for m in range(NQ, 2 * NQ):
             y[m] = 0.0
     elif touching[0] or touching[1]:
-        pre = np.zeros(NSITE, dtype=np.int64)
+        pre = cw.cs_tmp
+        pre[:] = 0
         for k in range(NSITE):
             if touching[k]:
                 pre[k] = STICK if rest[k] else SLIP
@@ -239,7 +269,7 @@ def choose_state(y, t, old_cs, old_feat, P, S, kind, par, tab, slide, acc_tol, c
             y[NQ + i0] = y[NQ + i0 + 1] = 0.0
     _, old_pivot = mode_of(old_cs)
     order = (old_pivot, 1 - old_pivot) if old_pivot >= 0 else (0, 1)
-    ctx = (feat, y, aX, aY, P, S, touching, rest, slide, acc_tol, wk, yd, lam, g, z)
+    ctx = (feat, y, aX, aY, P, S, slide, acc_tol, cw)
     # seated
     if both and all_rest and _try(cs, sig, (STICK, STICK), 0.0, 0.0, ctx):
         return CHOSEN, -1, 0.0
@@ -263,9 +293,11 @@ def choose_state(y, t, old_cs, old_feat, P, S, kind, par, tab, slide, acc_tol, c
                 continue
             if rest[k]:
                 # the slip starts against the force that would have held it
-                sc = np.zeros(NSITE, dtype=np.int64)
+                sc = cw.cs_tmp
+                sc[:] = 0
                 sc[k] = STICK
-                accelerations(sc, np.zeros(NSITE), feat, y, aX, aY, P, S, yd, lam, wk)
+                cw.sig0[:] = 0.0
+                accelerations(sc, cw.sig0, feat, y, aX, aY, P, S, yd, lam, wk)
                 d = slip_direction(lam[k, 1])
             else:
                 d = math.copysign(1.0, vts[k])
@@ -311,28 +343,30 @@ class ContactState:
         return ContactState(self.cs.copy(), self.sig.copy(), feat)
 
 
-@njit("void(f8[:, :, ::1], f8[::1], f8[::1], i8[::1], i8)", cache=True)
-def _remove_normal(S, Md, y, sites, n):
-    """Remove the normal velocity of ``sites[:n]`` at their nearest features (mass-weighted, in place)."""
-    fr = np.empty((NSITE, 5))
-    feat = np.full(NSITE, -1, dtype=np.int64)
-    frame_data(S, y[0], y[1], y[2], feat, fr)
-    Gm = np.empty((2, 3))
-    for i in range(n):
-        contact_row(fr, sites[i], False, Gm[i])
+# explicit types: the sites are constants at the call sites (see kernel.mass_weighted_removal)
+@njit("void(f8[:, :, ::1], f8[::1], f8[::1], i8, i8, f8[:, ::1], i8[::1], f8[:, ::1])", cache=True, _nrt=False)
+def _remove_normal(S, Md, y, k0, k1, fr, feat_any, Gm):
+    """Remove the normal velocity of site ``k0`` (and ``k1`` if >= 0) at their nearest features
+    (mass-weighted, in place; ``fr``, ``feat_any``, ``Gm``: see :class:`ChooseWork`)."""
+    frame_data(S, y[0], y[1], y[2], feat_any, fr)
+    n = 1 if k1 < 0 else 2
+    contact_row(fr, k0, False, Gm[0])
+    if n > 1:
+        contact_row(fr, k1, False, Gm[1])
     v0 = Gm[0, 0] * y[NQ] + Gm[0, 1] * y[NQ + 1] + Gm[0, 2] * y[NQ + 2]
     v1 = Gm[1, 0] * y[NQ] + Gm[1, 1] * y[NQ + 1] + Gm[1, 2] * y[NQ + 2] if n > 1 else 0.0
     mass_weighted_removal(Gm, n, v0, v1, 1.0 / Md[0], 1.0 / Md[2], y, NQ)
 
 
-@njit(cache=True)
-def rest_on_both(S, Md, y, keep_slide):
+@njit(cache=True, _nrt=False)
+def rest_on_both(S, Md, y, keep_slide, cw):
     """Put the body on both sites (in place): velocities to zero, or with
     ``keep_slide`` to the part that keeps both gaps closed (the sliding
-    motion, mass-weighted projection); returns the energy removed."""
+    motion, mass-weighted projection); returns the energy removed.
+    ``cw``: work arrays (:func:`new_choose_work`)."""
     T0 = kinetic(y[NQ : NQ + 3], Md)
     if keep_slide:
-        _remove_normal(S, Md, y, np.array([0, 1]), 2)
+        _remove_normal(S, Md, y, 0, 1, cw.fr, cw.feat_any, cw.Gm)
         for m in range(NQ + 3, 2 * NQ):
             y[m] = 0.0
     else:
@@ -341,11 +375,12 @@ def rest_on_both(S, Md, y, keep_slide):
     return T0 - kinetic(y[NQ : NQ + 3], Md)
 
 
-@njit(cache=True)
-def stop_normal(S, Md, y, k):
-    """Remove the normal velocity of site k (mass-weighted, in place); returns the energy removed."""
+@njit(cache=True, _nrt=False)
+def stop_normal(S, Md, y, k, cw):
+    """Remove the normal velocity of site k (mass-weighted, in place); returns the energy removed.
+    ``cw``: work arrays (:func:`new_choose_work`)."""
     T0 = kinetic(y[NQ : NQ + 3], Md)
-    _remove_normal(S, Md, y, np.array([k, -1]), 1)
+    _remove_normal(S, Md, y, k, -1, cw.fr, cw.feat_any, cw.Gm)
     return T0 - kinetic(y[NQ : NQ + 3], Md)
 
 
@@ -359,6 +394,7 @@ class ModeChooser:
         self.Mdiag = np.array([model.body.M, model.body.M, model.body.I])
         self.acc_tol = ACC_TOL * model.g
         self.wk = new_work()
+        self.cw = new_choose_work()
 
     def acc(self, t):
         kind, par, tab, _, _ = self.exc_pack
@@ -386,12 +422,12 @@ class ModeChooser:
     def rest_on_both(self, y, keep_slide=False):
         """Put the body on both sites (see :func:`rest_on_both`); returns the state and the energy removed."""
         y = np.array(y, dtype=float)
-        return y, rest_on_both(self.S, self.Mdiag, y, bool(keep_slide))
+        return y, rest_on_both(self.S, self.Mdiag, y, bool(keep_slide), self.cw)
 
     def stop_normal(self, y, k):
         """Remove the normal velocity of site k (see :func:`stop_normal`); returns the state and the energy removed."""
         y = np.array(y, dtype=float)
-        return y, stop_normal(self.S, self.Mdiag, y, int(k))
+        return y, stop_normal(self.S, self.Mdiag, y, int(k), self.cw)
 
     def next_feature(self, k, f, y):
         """Feature after a face event: from the face to the end corner reached, or back."""
@@ -418,7 +454,7 @@ class ModeChooser:
         sig = np.empty(NSITE)
         feat = np.empty(NSITE, dtype=np.int64)
         outcome, k, gap = choose_state(
-            y, t, old.cs, old.feat, self.P, self.S, kind, par, tab, self.model.slide, self.acc_tol, cs, sig, feat
+            y, t, old.cs, old.feat, self.P, self.S, kind, par, tab, self.model.slide, self.acc_tol, cs, sig, feat, self.cw
         )
         if outcome == CHOSEN:
             return ContactState(cs, sig, feat), y
