@@ -283,15 +283,10 @@ class _Run:
             self.flush()
             return "overturned", _overturned(t) + " It started beyond its tipping angle.", t
         st = ContactState.seated() if st is None else st
-        br = kn.Bracket(
-            np.empty(NY), np.empty((len(self.tab.b), NY)), self.tab.Pd, np.empty((2, NEV)), np.empty(4),
-            np.zeros(NEV, dtype=np.bool_), self.ctl.n_sub,
-        )  # fmt: skip
-        sc = kn.new_scratch(len(self.tab.b), self.ctl.n_sub)
         if self.engine == "compiled":
-            status, message, t = self._run_compiled(y, st, br, sc)
+            status, message, t = self._run_compiled(y, st)
         else:
-            status, message, t = self._run_reference(y, st, br, sc)
+            status, message, t = self._run_reference(y, st)
         self.flush()
         if status != "failed":
             bad = self.broken_invariant()
@@ -300,7 +295,7 @@ class _Run:
         return status, message, t
 
     # --- the compiled loop -------------------------------------------------------
-    def _run_compiled(self, y, st: ContactState, br, sc):
+    def _run_compiled(self, y, st: ContactState):
         model = self.model
         law, plastic = model.impact.kernel(), model.impact.plastic().kernel()
         mu, mu0 = model.impact_friction
@@ -320,9 +315,7 @@ class _Run:
         y = y.copy()
         stopped = None
         while True:
-            code = lp.run_hybrid(
-                y, con, self.P, self.S, self.frc, self.tab, self.ctl, self.rec, self.rec_step, br, sc, settings, self.lg, pr
-            )
+            code = lp.run_hybrid(y, con, self.P, self.S, self.frc, self.tab, self.ctl, self.rec, self.rec_step, settings, self.lg, pr)
             self.t_now = t = float(lps[lp.LP_T])
             self.flush_log()
             if code == lp.PAUSE_ROWS:
@@ -385,7 +378,9 @@ class _Run:
         self.lg.pos[0] = 0
 
     # --- the reference loop --------------------------------------------------------
-    def _run_reference(self, y, st: ContactState, br, sc):
+    def _run_reference(self, y, st: ContactState):
+        br = kn.new_bracket(self.tab, self.ctl.n_sub)
+        sc = kn.new_scratch(len(self.tab.b), self.ctl.n_sub)
         t = 0.0
         status = "completed"
         message = _completed()

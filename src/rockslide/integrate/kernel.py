@@ -214,14 +214,24 @@ class Scratch(NamedTuple):
     wk: tuple
 
 
-def new_scratch(n_stages: int, n_sub: int) -> Scratch:
-    """Work arrays for a tableau of ``n_stages`` stages and ``n_sub`` event samples inside a step."""
+@njit(cache=True)
+def new_scratch(n_stages, n_sub):
+    """Work arrays (:class:`Scratch`) for a tableau of ``n_stages`` stages and ``n_sub`` event samples inside a step."""
     nsamp = n_sub + 2
     e = np.empty
     return Scratch(
         e((n_stages, NY)), e(NY), e(NY), e(NY), e(NY), e(NY), e(NY), e((NSITE, 2)), e(NEV), e(NEV),
         e((nsamp, NEV)), e(nsamp), e(nsamp), e((nsamp, 3)), e(3), np.zeros(NEV, dtype=np.bool_),
         np.zeros(NEV, dtype=np.bool_), e(NERR), e(NERR), e(NEV), e(8), new_work(),
+    )  # fmt: skip
+
+
+@njit(cache=True)
+def new_bracket(tab, n_sub):
+    """An empty :class:`Bracket` for steps of the tableau ``tab`` with ``n_sub`` event samples inside."""
+    return Bracket(
+        np.empty(NY), np.empty((tab.b.shape[0], NY)), tab.Pd, np.empty((2, NEV)), np.empty(4),
+        np.zeros(NEV, dtype=np.bool_), n_sub,
     )  # fmt: skip
 
 

@@ -375,23 +375,26 @@ def _set_enabled(con, P, pulled):
 
 
 @njit(cache=True)
-def run_hybrid(y, con, P, S, frc, tab, ctl, rec, rec_step, br, sc, st, lg, pr):
+def run_hybrid(y, con, P, S, frc, tab, ctl, rec, rec_step, st, lg, pr):
     """Run (or go on with) the hybrid motion from ``(lp[LP_T], y)`` in state ``con``.
 
     ``rec_step``: the recorder ``advance`` writes to, the same rows as
-    ``rec`` less ``ROWS_RESERVED``; ``sc``: the kernels' work arrays
-    (:class:`~rockslide.integrate.kernel.Scratch`).  Returns ``END_*`` or ``PAUSE_*``;
+    ``rec`` less ``ROWS_RESERVED``.  Returns ``END_*`` or ``PAUSE_*``;
     after a pause, empty the buffer (or check the guards and raise the
     budgets) and call again with the same arguments.
     """
-    # the work arrays of the switches are made here; the loop itself runs without
-    # reference counting (it and everything it calls allocate nothing)
+    # the work arrays (of the steps, the event bracket and the switches) are made here,
+    # not passed in, which keeps a call short; the loop itself runs without reference
+    # counting (it and everything it calls allocate nothing)
+    br = kn.new_bracket(tab, ctl.n_sub)
+    sc = kn.new_scratch(tab.b.shape[0], ctl.n_sub)
     return _loop(y, con, P, S, frc, tab, ctl, rec, rec_step, br, sc, st, lg, pr, new_switch_work())
 
 
 @njit(cache=True, _nrt=False)
 def _loop(y, con, P, S, frc, tab, ctl, rec, rec_step, br, sc, st, lg, pr, ws):
-    """The body of :func:`run_hybrid`; ``ws``: the switches' work arrays (:class:`SwitchWork`)."""
+    """The body of :func:`run_hybrid`; ``br`` the event bracket, ``sc`` the steps' work arrays
+    (:class:`~rockslide.integrate.kernel.Scratch`), ``ws`` the switches' (:class:`SwitchWork`)."""
     lp = pr.lp
     t = lp[LP_T]
     h = lp[LP_H]

@@ -29,6 +29,7 @@ its limit) is never chosen again at the same instant.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections import namedtuple
 from dataclasses import dataclass
@@ -393,8 +394,15 @@ class ModeChooser:
         self.exc_pack = exc_pack
         self.Mdiag = np.array([model.body.M, model.body.M, model.body.I])
         self.acc_tol = ACC_TOL * model.g
-        self.wk = new_work()
-        self.cw = new_choose_work()
+
+    # work arrays, made when first needed (the compiled loop makes its own)
+    @functools.cached_property
+    def wk(self):
+        return new_work()
+
+    @functools.cached_property
+    def cw(self):
+        return new_choose_work()
 
     def acc(self, t):
         kind, par, tab, _, _ = self.exc_pack

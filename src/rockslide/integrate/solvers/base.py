@@ -19,6 +19,11 @@ from ..kernel import Control, Tableau, pad_dense
 H_MIN = 1e-14
 
 
+#: the attributes that make a tableau, and the kernels' tableau of each solver class
+_TABLEAU_ATTRS = frozenset({"A", "b", "c", "e", "e3", "Pd", "n_step"})
+_TABLEAUS: dict[type, Tableau] = {}
+
+
 class ExplicitRK:
     """Explicit Runge-Kutta method given by its tableau.
 
@@ -52,6 +57,16 @@ class ExplicitRK:
     max_step = math.inf
 
     def tableau(self) -> Tableau:
+        """The kernel's :class:`~rockslide.integrate.kernel.Tableau` (made once per class: the
+        tableau is the class's, and the kernels only read it)."""
+        if _TABLEAU_ATTRS & vars(self).keys():
+            return self._make_tableau()  # an instance with a tableau of its own
+        tab = _TABLEAUS.get(type(self))
+        if tab is None:
+            tab = _TABLEAUS[type(self)] = self._make_tableau()
+        return tab
+
+    def _make_tableau(self) -> Tableau:
         ns = len(self.b)
         e3 = np.zeros(ns) if self.e3 is None else self.e3
         return Tableau(self.A, self.b, self.c, self.e, e3, pad_dense(self.Pd), ns if self.n_step is None else int(self.n_step))
