@@ -300,8 +300,13 @@ def frequency_amplitude_map(spec: SweepSpec, executor=None, cache: dict | None =
                 result[f][f"{which}_threshold"] = a
                 break
             result[f][f"{which}_lower"] = a
+    # the rows of each frequency's line, gathered in one pass over the runs (by their keys)
+    lines: dict = {key(f, 0.0)[0]: [] for f in spec.frequencies}
+    for (fk, _), r in cache.items():
+        if fk in lines:
+            lines[fk].append(r)
     for f in spec.frequencies:
-        line = sorted((r for r in cache.values() if abs(r["frequency"] - f) < 1e-9), key=lambda r: r["amplitude"])
+        line = sorted(lines[key(f, 0.0)[0]], key=lambda r: r["amplitude"])
         for which, pred in (("rocking", _rocks), ("overturning", _overturns)):
             result[f][f"{which}_band"] = mixed_band(line, pred, result[f][f"{which}_threshold"])
     rows = sorted(cache.values(), key=lambda r: (r["frequency"], r["amplitude"]))
