@@ -91,17 +91,13 @@ def json_safe(v):
 
 
 #: the types that JSON writes and reads back as they were (a float only if finite)
-_PLAIN = (str, int, float, bool, type(None))
+_PLAIN = frozenset({str, int, float, bool, type(None)})
 
 
-def _plain(row: dict) -> bool:
-    """Whether a row is one JSON reads back unchanged: text keys, values of exactly the
-    types of ``_PLAIN`` (not subclasses, as NumPy's float64 is), finite numbers."""
-    for k, v in row.items():
-        t = type(v)
-        if type(k) is not str or t not in _PLAIN or (t is float and not math.isfinite(v)):
-            return False
-    return True
+def _plain_types(row: dict) -> bool:
+    """Whether a row has text keys and values of exactly the types of ``_PLAIN``
+    (not subclasses, as NumPy's float64 is)."""
+    return set(map(type, row)) <= {str} and set(map(type, row.values())) <= _PLAIN
 
 
 class RunStore:
@@ -266,11 +262,15 @@ class RunStore:
             self._journal = open(self.path / JOURNAL, "a", encoding="utf-8")
         journal = self._journal
         # kept as the journal holds it (what a reader of the journal after a kill gets)
-        if _plain(row):
+        line = None
+        if _plain_types(row):
             # a row of plain finite values (a sweep's) is written as it is, and reads back the same
-            line = json.dumps(row, allow_nan=False)
-            clean = dict(row)
-        else:
+            try:
+                line = json.dumps(row, allow_nan=False)
+                clean = dict(row)
+            except ValueError:
+                pass  # a non-finite number
+        if line is None:
             # NumPy scalars, or undefined (non-finite) numbers: written as strict JSON
             line = json.dumps({k: json_safe(v) for k, v in row.items()})
             clean = json.loads(line)
