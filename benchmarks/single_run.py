@@ -49,9 +49,13 @@ def main():
     for name, model, exc, duration in cases:
         t, res = timed(model, exc, duration, "adaptive", args.repeats)
         rows.append((name, "adaptive", args.repeats, t, res))
+    # the fixed-step runs after all adaptive ones: their ten million steps leave the
+    # process slower for a while (measured: the next short run took 70 % longer)
+    for name, model, exc, duration in cases:
         if not args.skip_rk4 and name.startswith("nozaki"):
             t, res = timed(model, exc, duration, "rk4", 1, dt=1e-6)
-            rows.append((name, "rk4 1e-6 s", 1, t, res))
+            at = next(i for i, r in enumerate(rows) if r[0] == name)
+            rows.insert(at + 1, (name, "rk4 1e-6 s", 1, t, res))
     print(
         f"| {'case':<21} | {'method':<10} | {'runs':>4} | {'median [ms]':>11} | {'steps':>8} | {'events':>6} | {'status':<10} | {'t_end [s]':>9} |"
     )
