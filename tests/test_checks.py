@@ -87,3 +87,20 @@ def test_adaptive_and_rk4_agree_on_overturning_time():
 def test_constraint_residuals_at_round_off_with_slip():
     res = rs.simulate(rs.preset("nozaki2009"), rs.Sine(11.0, 1.2), 10.0)
     assert res.summary()["max_constraint_residual"] < 1e-12
+
+
+def test_a_solver_with_a_tableau_of_its_own_is_stepped_with_it():
+    # the kernels' tableau is kept per solver class: an instance whose tableau
+    # differs (here a weight vector of its own) must not be given the class's
+    from rockslide.integrate.solvers import Dop853
+
+    class Halved(Dop853):
+        @property
+        def b(self):
+            return Dop853.b * 0.5
+
+    base = Dop853().tableau()
+    assert Dop853(rtol=1e-8).tableau() is base
+    own = Halved().tableau()
+    np.testing.assert_array_equal(own.b, Dop853.b * 0.5)
+    np.testing.assert_array_equal(Dop853().tableau().b, Dop853.b)

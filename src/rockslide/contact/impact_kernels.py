@@ -13,7 +13,8 @@ Every law writes ``out = (X', Y', theta', P_n, P_t, regime, seated)``:
 the velocities after, the impulse at the impacting site, ``regime`` 0 for
 stick and 1 for slide, ``seated`` 1 where both sites hold and the body
 stops on them.  No law allocates: their work arrays come in an
-:class:`ImpactWork` bundle, made once per run by :func:`new_impact_work`.
+:class:`ImpactWork` bundle, made once per call of the hybrid loop by
+:func:`new_impact_work`.
 """
 
 from __future__ import annotations
@@ -53,7 +54,7 @@ REG_STICK, REG_SLIDE = 0.0, 1.0
 #: ``v_law``; the Newton law's rows, targets, velocities and impulses:
 #: ``sites``, ``kinds``, ``fsite``, ``nof``, ``fs``, ``tgt``, ``v``, ``P``,
 #: ``Nj``, ``Tj``, ``Tk``.  (Each function's arrays are distinct from those
-#: of the functions it calls.)
+#: of the functions it calls while they are in use.)
 ImpactWork = namedtuple(
     "ImpactWork",
     ["D", "Gen", "T", "W", "rhs", "z", "x", "No", "Ps", "v_law", "sites", "kinds", "fsite", "nof", "fs", "tgt", "v",

@@ -306,7 +306,7 @@ class _Run:
             self.chooser.Mdiag,
         )  # fmt: skip
         con = kn.Contact(st.cs.copy(), st.sig.copy(), st.feat.copy(), self.enabled, np.zeros(NEV, dtype=np.bool_), self.touch_arm)
-        self.lg = lp.Log(np.zeros((LOG_ROWS, lp.LG_WIDTH)), np.zeros(1))
+        self.lg = lp.Log(np.empty((LOG_ROWS, lp.LG_WIDTH)), np.zeros(1))  # (each row is written whole by _log)
         lps = np.zeros(lp.N_LP)
         lps[lp.LP_LAST_SWITCH] = -1.0
         lps[lp.LP_T_NEG_LAMN] = lps[lp.LP_T_STATIC] = math.nan

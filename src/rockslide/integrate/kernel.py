@@ -179,8 +179,9 @@ class Bracket(NamedTuple):
 
 
 class Scratch(NamedTuple):
-    """Work arrays of :func:`advance` and :func:`locate_first`, made once per run by
-    :func:`new_scratch`: the kernels allocate nothing, so they run without reference counting.
+    """Work arrays of :func:`advance` and :func:`locate_first`, made once per call of the
+    hybrid loop by :func:`new_scratch`: the kernels allocate nothing, so they run without
+    reference counting.
 
     ``K`` the stages; ``ytmp``, ``ynew``, ``yb`` states; ``yd``, ``yd_end``,
     ``k0`` rates; ``lam`` forces; ``g``, ``g_start`` event values and ``G``

@@ -210,7 +210,8 @@ ChooseWork = namedtuple(
 
 @njit(cache=True)
 def new_choose_work():
-    """Work arrays for :func:`choose_state`, :func:`rest_on_both` and :func:`stop_normal` (made once per run)."""
+    """Work arrays for :func:`choose_state`, :func:`rest_on_both` and :func:`stop_normal`
+    (made once per call of the hybrid loop, not per switch)."""
     return ChooseWork(
         new_work(), np.empty(NY), np.empty((NSITE, 2)), np.empty(NEV), np.empty(NY), np.zeros(NSITE, dtype=np.bool_),
         np.zeros(NSITE, dtype=np.bool_), np.zeros(NSITE), np.zeros(NSITE, dtype=np.int64), np.zeros(NSITE),

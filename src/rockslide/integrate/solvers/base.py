@@ -19,9 +19,10 @@ from ..kernel import Control, Tableau, pad_dense
 H_MIN = 1e-14
 
 
-#: the attributes that make a tableau, and the kernels' tableau of each solver class
-_TABLEAU_ATTRS = frozenset({"A", "b", "c", "e", "e3", "Pd", "n_step"})
-_TABLEAUS: dict[type, Tableau] = {}
+#: the attributes that make a tableau, and the kernels' tableau of each solver class (with
+#: the attributes it was made from)
+_TABLEAU_ATTRS = ("A", "b", "c", "e", "e3", "Pd", "n_step")
+_TABLEAUS: dict[type, tuple[tuple, Tableau]] = {}
 
 
 class ExplicitRK:
@@ -57,14 +58,16 @@ class ExplicitRK:
     max_step = math.inf
 
     def tableau(self) -> Tableau:
-        """The kernel's :class:`~rockslide.integrate.kernel.Tableau` (made once per class: the
-        tableau is the class's, and the kernels only read it)."""
-        if _TABLEAU_ATTRS & vars(self).keys():
-            return self._make_tableau()  # an instance with a tableau of its own
-        tab = _TABLEAUS.get(type(self))
-        if tab is None:
-            tab = _TABLEAUS[type(self)] = self._make_tableau()
-        return tab
+        """The kernel's :class:`~rockslide.integrate.kernel.Tableau`.
+
+        Kept per class with the attribute objects it was made from, and made
+        anew when an instance's differ (the kernels only read it).
+        """
+        attrs = tuple(getattr(self, a) for a in _TABLEAU_ATTRS)
+        cached = _TABLEAUS.get(type(self))
+        if cached is None or not all(u is v for u, v in zip(cached[0], attrs, strict=True)):
+            cached = _TABLEAUS[type(self)] = (attrs, self._make_tableau())
+        return cached[1]
 
     def _make_tableau(self) -> Tableau:
         ns = len(self.b)
