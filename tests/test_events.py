@@ -89,12 +89,12 @@ def test_largest_tilt_is_the_turning_point_not_the_nearest_sample():
     Pd = kn.pad_dense(np.array([[1.0, -1.0], [-2.0, 0.0]]))
     stats = np.zeros(kn.NSTATS)
     # samples at 0.3 and 0.9 bracket the turning point; neither is the peak
-    kn.track_tilt(0.0, 1.0, y0, K, Pd, 0.3, 0.9, 0.4, -0.8, np.empty(NY), np.empty(8), stats)
+    kn.track_tilt(0.0, 1.0, y0, K, Pd, 0.3, 0.9, 0.4, -0.8, np.empty(8), stats)
     assert stats[kn.ST_MAX_THETA] == pytest.approx(0.25, abs=1e-15)
     assert stats[kn.ST_T_MAX_THETA] == pytest.approx(0.5, abs=1e-11)
     # no sign change of theta' between the samples: nothing is located
     stats2 = np.zeros(kn.NSTATS)
-    kn.track_tilt(0.0, 1.0, y0, K, Pd, 0.1, 0.3, 0.8, 0.4, np.empty(NY), np.empty(8), stats2)
+    kn.track_tilt(0.0, 1.0, y0, K, Pd, 0.1, 0.3, 0.8, 0.4, np.empty(8), stats2)
     assert stats2[kn.ST_MAX_THETA] == 0.0
 
 
@@ -105,3 +105,22 @@ def test_dense_output_wider_than_the_kernel_is_refused():
     assert kn.pad_dense(np.ones((3, 4))).shape == (3, kn.PD_DEGREE)
     with pytest.raises(ParameterError, match="Pd"):
         kn.pad_dense(np.zeros((2, kn.PD_DEGREE + 1)))
+
+
+def test_the_tilt_alone_is_the_dense_outputs_tilt_to_the_bit():
+    # the running maxima read (theta, theta') from dense_tilt; they must be exactly
+    # the components of the full dense output (the same sums in the same order)
+    from rockslide.dynamics.state import NQ, NY
+    from rockslide.integrate import kernel as kn
+    from rockslide.integrate.solvers import Dop853
+
+    rng = np.random.default_rng(7)
+    Pd = Dop853().tableau().Pd
+    out = np.empty(NY)
+    for _ in range(200):
+        y0 = rng.normal(size=NY)
+        K = rng.normal(size=(Pd.shape[0], NY)) * 10.0 ** rng.uniform(-6, 3)
+        h = 10.0 ** rng.uniform(-8, 0)
+        x = rng.uniform()
+        kn.dense_eval(y0, K, Pd, h, x, out)
+        assert kn.dense_tilt(y0, K, Pd, h, x) == (out[2], out[NQ + 2])

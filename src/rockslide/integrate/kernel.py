@@ -183,7 +183,7 @@ class Scratch(NamedTuple):
     hybrid loop by :func:`new_scratch`: the kernels allocate nothing, so they run without
     reference counting.
 
-    ``K`` the stages; ``ytmp``, ``ynew``, ``yb`` states; ``yd``, ``yd_end``,
+    ``K`` the stages; ``ytmp``, ``ynew`` states; ``yd``, ``yd_end``,
     ``k0`` rates; ``lam`` forces; ``g``, ``g_start`` event values and ``G``
     those at a step's samples (``ths``, ``oms``: ``|theta|`` and ``theta'``
     there, ``inv``/``inv_start``: the invariants); ``arm``, ``mask``: the
@@ -194,7 +194,6 @@ class Scratch(NamedTuple):
     K: np.ndarray
     ytmp: np.ndarray
     ynew: np.ndarray
-    yb: np.ndarray
     yd: np.ndarray
     yd_end: np.ndarray
     k0: np.ndarray
@@ -221,7 +220,7 @@ def new_scratch(n_stages, n_sub):
     nsamp = n_sub + 2
     e = np.empty
     return Scratch(
-        e((n_stages, NY)), e(NY), e(NY), e(NY), e(NY), e(NY), e(NY), e((NSITE, 2)), e(NEV), e(NEV),
+        e((n_stages, NY)), e(NY), e(NY), e(NY), e(NY), e(NY), e((NSITE, 2)), e(NEV), e(NEV),
         e((nsamp, NEV)), e(nsamp), e(nsamp), e((nsamp, 3)), e(3), np.zeros(NEV, dtype=np.bool_),
         np.zeros(NEV, dtype=np.bool_), e(NERR), e(NERR), e(NEV), e(8), new_work(),
     )  # fmt: skip
@@ -405,6 +404,20 @@ def mass_weighted_removal(Gm, nrow, v0, v1, mi0, mi2, y, off):
         y[off + 2] -= mi2 * Gm[1, 2] * m1
 
 
+@njit(cache=True, inline="always", _nrt=False)
+def _dense_weight(Pd, i, p1, p2, p3, p4, p5, p6, p7, p8):
+    """Row i's weight ``sum_j Pd_ij theta^(j+1)`` from the powers of theta (``PD_DEGREE`` columns, unrolled)."""
+    w = Pd[i, 0] * p1
+    w += Pd[i, 1] * p2
+    w += Pd[i, 2] * p3
+    w += Pd[i, 3] * p4
+    w += Pd[i, 4] * p5
+    w += Pd[i, 5] * p6
+    w += Pd[i, 6] * p7
+    w += Pd[i, 7] * p8
+    return w
+
+
 @njit(cache=True, _nrt=False)
 def dense_eval(y0, K, Pd, h, theta, out):
     """Dense output ``y(t0 + theta h) = y0 + h sum_i K_i sum_j Pd_ij theta^(j+1)``.
@@ -424,18 +437,35 @@ def dense_eval(y0, K, Pd, h, theta, out):
     p7 = p6 * theta
     p8 = p7 * theta
     for i in range(ns):
-        w = Pd[i, 0] * p1
-        w += Pd[i, 1] * p2
-        w += Pd[i, 2] * p3
-        w += Pd[i, 3] * p4
-        w += Pd[i, 4] * p5
-        w += Pd[i, 5] * p6
-        w += Pd[i, 6] * p7
-        w += Pd[i, 7] * p8
+        w = _dense_weight(Pd, i, p1, p2, p3, p4, p5, p6, p7, p8)
         if w != 0.0:
             hw = h * w
             for m in range(NY):
                 out[m] += hw * K[i, m]
+
+
+@njit(cache=True, _nrt=False)
+def dense_tilt(y0, K, Pd, h, theta):
+    """The tilt and its rate ``(theta, theta')`` of :func:`dense_eval` alone (the same sums,
+    for the running maxima, which read nothing else)."""
+    ns = Pd.shape[0]
+    th = y0[2]
+    om = y0[NQ + 2]
+    p1 = theta
+    p2 = p1 * theta
+    p3 = p2 * theta
+    p4 = p3 * theta
+    p5 = p4 * theta
+    p6 = p5 * theta
+    p7 = p6 * theta
+    p8 = p7 * theta
+    for i in range(ns):
+        w = _dense_weight(Pd, i, p1, p2, p3, p4, p5, p6, p7, p8)
+        if w != 0.0:
+            hw = h * w
+            th += hw * K[i, 2]
+            om += hw * K[i, NQ + 2]
+    return th, om
 
 
 @njit(cache=True, _nrt=False)
@@ -481,7 +511,7 @@ def locate_first(br, con, P, S, frc, xtol, stats, sc, y_e):
     dense_eval(br.y0, br.K, br.Pd, h, (t_e - t0) / h, y_e)
     project(con.cs, con.feat, y_e, P, S, sc.wk)
     energy_check(y_e, P, stats)
-    partial_step_stats(t0, h, br.y0, br.K, br.Pd, t_e, br.n_sub, stats, sc.ytmp, sc.yb, bst)
+    partial_step_stats(t0, h, br.y0, br.K, br.Pd, t_e, br.n_sub, stats, bst)
     return k, t_e
 
 
@@ -493,7 +523,7 @@ def _track_theta(stats, th, t):
 
 
 @njit(cache=True, _nrt=False)
-def track_tilt(t0, h, y0, K, Pd, ta, tb, wa, wb, y, bst, stats):
+def track_tilt(t0, h, y0, K, Pd, ta, tb, wa, wb, bst, stats):
     """Add the tilt at a turning point (``theta' = 0``) between ``ta`` and ``tb`` to the running maximum.
 
     ``wa``, ``wb``: ``theta'`` at the ends; where it changes sign the turning
@@ -509,27 +539,24 @@ def track_tilt(t0, h, y0, K, Pd, ta, tb, wa, wb, y, bst, stats):
         done, tk = brent_propose(bst, PEAK_XTOL)
         if done:
             break
-        dense_eval(y0, K, Pd, h, (tk - t0) / h, y)
-        bst[BS_FB] = sg * y[NQ + 2]
+        bst[BS_FB] = sg * dense_tilt(y0, K, Pd, h, (tk - t0) / h)[1]
     tp = brent_result(bst)
-    dense_eval(y0, K, Pd, h, (tp - t0) / h, y)
-    _track_theta(stats, abs(y[2]), tp)
+    _track_theta(stats, abs(dense_tilt(y0, K, Pd, h, (tp - t0) / h)[0]), tp)
 
 
 @njit(cache=True, _nrt=False)
-def partial_step_stats(t0, h, y0, K, Pd, t_e, n_sub, stats, y, yp, bst):
+def partial_step_stats(t0, h, y0, K, Pd, t_e, n_sub, stats, bst):
     """Add the part ``[t0, t_e]`` of an event's step to the running maxima (tilt, with its turning points).
 
-    ``y``, ``yp`` (NY) and ``bst`` (8): scratch.
+    ``bst`` (8): scratch.
     """
     ta = t0
     wa = y0[NQ + 2]
     for j in range(1, n_sub + 2):
         ts = t0 + (t_e - t0) * j / (n_sub + 1.0)
-        dense_eval(y0, K, Pd, h, (ts - t0) / h, y)
-        _track_theta(stats, abs(y[2]), ts)
-        wb = y[NQ + 2]
-        track_tilt(t0, h, y0, K, Pd, ta, ts, wa, wb, yp, bst, stats)
+        th, wb = dense_tilt(y0, K, Pd, h, (ts - t0) / h)
+        _track_theta(stats, abs(th), ts)
+        track_tilt(t0, h, y0, K, Pd, ta, ts, wa, wb, bst, stats)
         ta = ts
         wa = wb
 
@@ -838,7 +865,7 @@ def advance(y, t, t_end, h, con, P, S, frc, tab, ctl, rec, br, sc):
             ts = t + h * j / (n_sub + 1.0)
             _track_theta(stats, ths[j], ts)
             if j > 0:
-                track_tilt(t, h, y, K, Pd, t + h * (j - 1) / (n_sub + 1.0), ts, oms[j - 1], oms[j], ytmp, bst, stats)
+                track_tilt(t, h, y, K, Pd, t + h * (j - 1) / (n_sub + 1.0), ts, oms[j - 1], oms[j], bst, stats)
             _track(stats, ST_PEN, inv[j, 0], ts)
             _track(stats, ST_PULL, inv[j, 1], ts)
             _track(stats, ST_CONE, inv[j, 2], ts)
