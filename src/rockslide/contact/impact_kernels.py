@@ -46,31 +46,27 @@ O_V, O_PN, O_PT, O_REGIME, O_SEATED = 0, 3, 4, 5, 6
 N_OUT = 7
 REG_STICK, REG_SLIDE = 0.0, 1.0
 
-#: work arrays of the laws.  ``solve_rows``: rows ``D``, generalised impulse
-#: directions ``Gen``, a tangent ``T``, the system ``W`` with ``rhs``;
-#: ``least_norm_stop`` shares ``D``, ``W``, ``rhs`` and has ``z``;
-#: ``sticking_impact`` shares ``W``, ``rhs`` and has ``x``; ``plastic_outcome``:
-#: ``No``, ``Ps``; the velocities of ``stick_law`` and ``ratio_law``:
-#: ``v_law``; the Newton law's rows, targets, velocities and impulses:
-#: ``sites``, ``kinds``, ``fsite``, ``nof``, ``fs``, ``tgt``, ``v``, ``P``,
-#: ``Nj``, ``Tj``, ``Tk``.  (Each function's arrays are distinct from those
-#: of the functions it calls while they are in use.)
-ImpactWork = namedtuple(
-    "ImpactWork",
-    ["D", "Gen", "T", "W", "rhs", "z", "x", "No", "Ps", "v_law", "sites", "kinds", "fsite", "nof", "fs", "tgt", "v",
-     "P", "Nj", "Tj", "Tk"],
-)  # fmt: skip
+# The laws' work arrays, ``iw = ImpactWork(mats, vecs, ints)`` (:func:`new_impact_work`):
+# 4 x 4 matrices (a 4 x 3 one uses the first three columns), vectors of 4 (a
+# 3-vector uses the first three) and integer vectors of 4, named by their rows.
+# ``solve_rows``: rows D, generalised impulse directions GEN, a tangent T, the
+# system W with RHS; ``least_norm_stop`` shares D, W, RHS and has Z;
+# ``sticking_impact`` shares W, RHS and has X; ``plastic_outcome``: NO, PS; the
+# velocities of ``stick_law`` and ``ratio_law``: VLAW; the Newton law's rows,
+# targets, velocities and impulses: SITES, KINDS, FSITE, NOF, FS, TGT, V, P, NJ,
+# TJ, TK.  (Each function's rows are distinct from those of the functions it calls
+# while they are in use.)  Three arrays, not one per row: a bundle of many arrays
+# passed to every law made their compilation several seconds longer.
+IM_D, IM_GEN, IM_W = range(3)
+IV_T, IV_RHS, IV_Z, IV_X, IV_NO, IV_PS, IV_VLAW, IV_FS, IV_TGT, IV_V, IV_P, IV_NJ, IV_TJ, IV_TK = range(14)
+II_SITES, II_KINDS, II_FSITE, II_NOF = range(4)
+ImpactWork = namedtuple("ImpactWork", ["mats", "vecs", "ints"])
 
 
 @njit(cache=True)
 def new_impact_work():
     """Work arrays for the laws (:class:`ImpactWork`)."""
-    e = np.empty
-    i8 = np.int64
-    return ImpactWork(
-        e((4, 3)), e((4, 3)), e(3), e((4, 4)), e(4), e(4), e(4), e(3), e(4), e(3), e(4, dtype=i8), e(4, dtype=i8),
-        e(2, dtype=i8), e(2, dtype=i8), e(2), e(4), e(3), e(4), e(3), e(3), e(3),
-    )  # fmt: skip
+    return ImpactWork(np.empty((3, 4, 4)), np.empty((14, 4)), np.empty((4, 4), dtype=np.int64))
 
 
 @njit("void(f8[:, ::1], i8, b1, f8[::1])", cache=True, _nrt=False)
@@ -131,16 +127,22 @@ def solve_small(W, rhs, n, x):
     return True
 
 
-@njit(cache=True, _nrt=False)
-def solve_rows(qd, Md, fr, sites, kinds, n, target, fsite, fs, mu, v, P, iw):
+# explicit types: the row count is a constant at most call sites (see solve_small)
+@njit(
+    "b1(f8[::1], f8[::1], f8[:, ::1], i8[::1], i8[::1], i8, f8[::1], i8[::1], f8[::1], f8, f8[::1], f8[::1], f8[:, :, ::1], f8[:, ::1])",
+    cache=True,
+    _nrt=False,
+)
+def solve_rows(qd, Md, fr, sites, kinds, n, target, fsite, fs, mu, v, P, mats, vecs):
     """Impulses on ``n`` rows that give the ``target`` row velocities after.
 
     Row ``i`` is the normal (``kinds[i] == 0``) or tangential (1) row of
     site ``sites[i]``; a normal row of site ``fsite[f]`` carries a friction
     impulse ``fs[f] mu`` times its own (``fsite[f] < 0``: none).  Writes
-    ``v`` (velocities after) and ``P``; ``False`` if singular.  ``iw``: work arrays.
+    ``v`` (velocities after) and ``P``; ``False`` if singular.  ``mats``, ``vecs``: work
+    arrays (:class:`ImpactWork`).
     """
-    D, Gen, T = iw.D, iw.Gen, iw.T
+    D, Gen, T = mats[IM_D], mats[IM_GEN], vecs[IV_T]
     for i in range(n):
         contact_row(fr, sites[i], kinds[i] == 1, D[i])
         for m in range(3):
@@ -151,7 +153,7 @@ def solve_rows(qd, Md, fr, sites, kinds, n, target, fsite, fs, mu, v, P, iw):
                     contact_row(fr, sites[i], True, T)
                     for m in range(3):
                         Gen[i, m] += fs[f] * mu * T[m]
-    W, rhs = iw.W, iw.rhs
+    W, rhs = mats[IM_W], vecs[IV_RHS]
     for a in range(n):
         for b in range(n):
             W[a, b] = D[a, 0] * Gen[b, 0] / Md[0] + D[a, 1] * Gen[b, 1] / Md[1] + D[a, 2] * Gen[b, 2] / Md[2]
@@ -172,13 +174,13 @@ def least_norm_stop(qd, Md, fr, j, P, iw):
 
     ``D^T P = -M qd`` with the rows ``D = (N_j, T_j, N_o, T_o)``: ``P = D (D^T D)^-1 b``.
     """
-    D = iw.D
+    D = iw.mats[IM_D]
     o = 1 - j
     contact_row(fr, j, False, D[0])
     contact_row(fr, j, True, D[1])
     contact_row(fr, o, False, D[2])
     contact_row(fr, o, True, D[3])
-    A, b, z = iw.W, iw.rhs, iw.z
+    A, b, z = iw.mats[IM_W], iw.vecs[IV_RHS], iw.vecs[IV_Z]
     z[:] = 0.0
     for a in range(3):
         for c in range(3):
@@ -195,7 +197,7 @@ def sticking_impact(qd, rx, ry, Md, v, iw):
     """Plastic sticking impact at the contact point ``r`` (rel. G): ``M dv = Jc^T P``, ``Jc v = 0``."""
     mi0 = 1.0 / Md[0]
     mi2 = 1.0 / Md[2]
-    W, rhs, P = iw.W, iw.rhs, iw.x
+    W, rhs, P = iw.mats[IM_W], iw.vecs[IV_RHS], iw.vecs[IV_X]
     W[0, 0] = mi0 + mi2 * ry * ry
     W[0, 1] = -mi2 * ry * rx
     W[1, 0] = W[0, 1]
@@ -212,11 +214,11 @@ def sticking_impact(qd, rx, ry, Md, v, iw):
 def plastic_outcome(qd, Md, fr, j, v_after, out, iw):
     """A plastic sticking law's outcome with velocities ``v_after``; both sites hold if the other is pushed in."""
     o = 1 - j
-    No = iw.No
+    No = iw.vecs[IV_NO]
     contact_row(fr, o, False, No)
     out[O_REGIME] = REG_STICK
     if fr[o, 4] <= GAP_CLOSE and _dot3(No, v_after) < -V_TOL:
-        P = iw.Ps
+        P = iw.vecs[IV_PS]
         least_norm_stop(qd, Md, fr, j, P, iw)
         for m in range(3):
             out[O_V + m] = 0.0
@@ -237,7 +239,7 @@ def plastic_outcome(qd, Md, fr, j, v_after, out, iw):
 @njit(cache=True, _nrt=False)
 def stick_law(qd, Md, fr, j, out, iw):
     """Housner: plastic sticking impact, angular momentum about the new pivot conserved."""
-    v = iw.v_law
+    v = iw.vecs[IV_VLAW]
     sticking_impact(qd, fr[j, 0], fr[j, 1], Md, v, iw)
     plastic_outcome(qd, Md, fr, j, v, out, iw)
 
@@ -255,7 +257,7 @@ def ratio_law(eta, qd, Md, fr, j, pivot, out, iw):
         stick_law(qd, Md, fr, j, out, iw)
         return
     w = eta * qd[2]
-    v = iw.v_law
+    v = iw.vecs[IV_VLAW]
     v[0] = w * ry
     v[1] = -w * rx
     v[2] = w
@@ -271,8 +273,8 @@ def ratio_law(eta, qd, Md, fr, j, pivot, out, iw):
 @njit(cache=True, _nrt=False)
 def _newton_single(E, qd, Md, fr, j, mu, mu0, out, iw):
     """Newton at site j alone: ``(regime, v, P_n, P_t)`` into ``out``."""
-    sites, kinds, nof, fs, tgt = iw.sites, iw.kinds, iw.nof, iw.fs, iw.tgt
-    v, P, Nj, Tj = iw.v, iw.P, iw.Nj, iw.Tj
+    sites, kinds, nof, fs, tgt = iw.ints[II_SITES], iw.ints[II_KINDS], iw.ints[II_NOF], iw.vecs[IV_FS], iw.vecs[IV_TGT]
+    v, P, Nj, Tj = iw.vecs[IV_V], iw.vecs[IV_P], iw.vecs[IV_NJ], iw.vecs[IV_TJ]
     sites[0] = sites[1] = j
     kinds[0] = 0
     kinds[1] = 1
@@ -281,7 +283,7 @@ def _newton_single(E, qd, Md, fr, j, mu, mu0, out, iw):
     tgt[:] = 0.0
     contact_row(fr, j, False, Nj)
     contact_row(fr, j, True, Tj)
-    if solve_rows(qd, Md, fr, sites, kinds, 2, tgt, nof, fs, mu, v, P, iw):
+    if solve_rows(qd, Md, fr, sites, kinds, 2, tgt, nof, fs, mu, v, P, iw.mats, iw.vecs):
         pn, pt = P[0], P[1]
         # (unlimited friction, as in the no-slide model, always sticks)
         if (pn >= 0.0 and abs(pt) <= mu0 * pn * (1 + 1e-12)) or not math.isfinite(mu0):
@@ -294,12 +296,12 @@ def _newton_single(E, qd, Md, fr, j, mu, mu0, out, iw):
         s = 1.0 if pt >= 0.0 else -1.0
     else:
         s = -1.0 if _dot3(Tj, qd) > 0.0 else 1.0
-    fsite = iw.fsite
+    fsite = iw.ints[II_FSITE]
     fsite[0] = j
     fsite[1] = -1
     fs[0] = s
     tgt[0] = -E * _dot3(Nj, qd)
-    if not solve_rows(qd, Md, fr, sites, kinds, 1, tgt, fsite, fs, mu, v, P, iw):
+    if not solve_rows(qd, Md, fr, sites, kinds, 1, tgt, fsite, fs, mu, v, P, iw.mats, iw.vecs):
         # a degenerate sliding impulse: the plastic sticking one
         sticking_impact(qd, fr[j, 0], fr[j, 1], Md, v, iw)
         dvx = Md[0] * (v[0] - qd[0])
@@ -312,7 +314,7 @@ def _newton_single(E, qd, Md, fr, j, mu, mu0, out, iw):
     if kinetic(v, Md) > kinetic(qd, Md) * (1.0 + 1e-9):
         # Newton's rule with a sliding impulse can make energy: that impact is taken plastic
         tgt[0] = 0.0
-        solve_rows(qd, Md, fr, sites, kinds, 1, tgt, fsite, fs, mu, v, P, iw)
+        solve_rows(qd, Md, fr, sites, kinds, 1, tgt, fsite, fs, mu, v, P, iw.mats, iw.vecs)
     for m in range(3):
         out[O_V + m] = v[m]
     out[O_PN], out[O_PT], out[O_REGIME] = P[0], s * mu * P[0], REG_SLIDE
@@ -322,12 +324,12 @@ def _newton_single(E, qd, Md, fr, j, mu, mu0, out, iw):
 def _newton_two_sites(E, qd, Md, fr, j, mu, mu0, out, iw):
     """Newton with the other site pushed in: the regimes per site enumerated, sticking first."""
     o = 1 - j
-    Nj = iw.Nj
+    Nj = iw.vecs[IV_NJ]
     contact_row(fr, j, False, Nj)
     vn_j = _dot3(Nj, qd)
     regs = (0.0, 1.0, -1.0)  # 0: stick, +-1: slide with the friction impulse along +-t
-    sites, kinds, tgt, fsite, fs = iw.sites, iw.kinds, iw.tgt, iw.fsite, iw.fs
-    v, P, Tk = iw.v, iw.P, iw.Tk
+    sites, kinds, tgt, fsite, fs = iw.ints[II_SITES], iw.ints[II_KINDS], iw.vecs[IV_TGT], iw.ints[II_FSITE], iw.vecs[IV_FS]
+    v, P, Tk = iw.vecs[IV_V], iw.vecs[IV_P], iw.vecs[IV_TK]
     for a in range(3):
         for b in range(3):
             n = 0
@@ -355,7 +357,7 @@ def _newton_two_sites(E, qd, Md, fr, j, mu, mu0, out, iw):
                 # both sticking with E = 0: the body stops; least-norm impulses
                 least_norm_stop(qd, Md, fr, j, P, iw)
                 v[:] = 0.0
-            elif not solve_rows(qd, Md, fr, sites, kinds, n, tgt, fsite, fs, mu, v, P, iw):
+            elif not solve_rows(qd, Md, fr, sites, kinds, n, tgt, fsite, fs, mu, v, P, iw.mats, iw.vecs):
                 continue
             ok = True
             i = 0
@@ -394,7 +396,7 @@ def newton_law(E, qd, Md, fr, j, mu, mu0, out, iw):
     out[O_SEATED] = 0.0
     _newton_single(E, qd, Md, fr, j, mu, mu0, out, iw)
     o = 1 - j
-    No = iw.No
+    No = iw.vecs[IV_NO]
     contact_row(fr, o, False, No)
     if not (fr[o, 4] <= GAP_CLOSE and No[0] * out[O_V] + No[1] * out[O_V + 1] + No[2] * out[O_V + 2] < -V_TOL):
         return
