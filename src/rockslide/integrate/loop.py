@@ -384,17 +384,10 @@ def run_hybrid(y, con, P, S, frc, tab, ctl, rec, rec_step, st, lg, pr):
     budgets) and call again with the same arguments.
     """
     # the work arrays (of the steps, the event bracket and the switches) are made here,
-    # not passed in, which keeps a call short; the loop itself runs without reference
-    # counting (it and everything it calls allocate nothing)
+    # not passed in, which keeps a call short; nothing the loop calls allocates
     br = kn.new_bracket(tab, ctl.n_sub)
     sc = kn.new_scratch(tab.b.shape[0], ctl.n_sub)
-    return _loop(y, con, P, S, frc, tab, ctl, rec, rec_step, br, sc, st, lg, pr, new_switch_work())
-
-
-@njit(cache=True, _nrt=False)
-def _loop(y, con, P, S, frc, tab, ctl, rec, rec_step, br, sc, st, lg, pr, ws):
-    """The body of :func:`run_hybrid`; ``br`` the event bracket, ``sc`` the steps' work arrays
-    (:class:`~rockslide.integrate.kernel.Scratch`), ``ws`` the switches' (:class:`SwitchWork`)."""
+    ws = new_switch_work()
     lp = pr.lp
     t = lp[LP_T]
     h = lp[LP_H]
