@@ -405,16 +405,29 @@ def mass_weighted_removal(Gm, nrow, v0, v1, mi0, mi2, y, off):
 
 
 @njit(cache=True, inline="always", _nrt=False)
-def _dense_weight(Pd, i, p1, p2, p3, p4, p5, p6, p7, p8):
-    """Row i's weight ``sum_j Pd_ij theta^(j+1)`` from the powers of theta (``PD_DEGREE`` columns, unrolled)."""
-    w = Pd[i, 0] * p1
-    w += Pd[i, 1] * p2
-    w += Pd[i, 2] * p3
-    w += Pd[i, 3] * p4
-    w += Pd[i, 4] * p5
-    w += Pd[i, 5] * p6
-    w += Pd[i, 6] * p7
-    w += Pd[i, 7] * p8
+def _powers(theta):
+    """``theta^1 .. theta^PD_DEGREE``, each from the one before."""
+    p1 = theta
+    p2 = p1 * theta
+    p3 = p2 * theta
+    p4 = p3 * theta
+    p5 = p4 * theta
+    p6 = p5 * theta
+    p7 = p6 * theta
+    return p1, p2, p3, p4, p5, p6, p7, p7 * theta
+
+
+@njit(cache=True, inline="always", _nrt=False)
+def _dense_weight(Pd, i, p):
+    """Row i's weight ``sum_j Pd_ij theta^(j+1)`` from the powers ``p`` of theta (unrolled)."""
+    w = Pd[i, 0] * p[0]
+    w += Pd[i, 1] * p[1]
+    w += Pd[i, 2] * p[2]
+    w += Pd[i, 3] * p[3]
+    w += Pd[i, 4] * p[4]
+    w += Pd[i, 5] * p[5]
+    w += Pd[i, 6] * p[6]
+    w += Pd[i, 7] * p[7]
     return w
 
 
@@ -428,16 +441,9 @@ def dense_eval(y0, K, Pd, h, theta, out):
     ns = Pd.shape[0]
     for m in range(NY):
         out[m] = y0[m]
-    p1 = theta
-    p2 = p1 * theta
-    p3 = p2 * theta
-    p4 = p3 * theta
-    p5 = p4 * theta
-    p6 = p5 * theta
-    p7 = p6 * theta
-    p8 = p7 * theta
+    p = _powers(theta)
     for i in range(ns):
-        w = _dense_weight(Pd, i, p1, p2, p3, p4, p5, p6, p7, p8)
+        w = _dense_weight(Pd, i, p)
         if w != 0.0:
             hw = h * w
             for m in range(NY):
@@ -451,16 +457,9 @@ def dense_tilt(y0, K, Pd, h, theta):
     ns = Pd.shape[0]
     th = y0[2]
     om = y0[NQ + 2]
-    p1 = theta
-    p2 = p1 * theta
-    p3 = p2 * theta
-    p4 = p3 * theta
-    p5 = p4 * theta
-    p6 = p5 * theta
-    p7 = p6 * theta
-    p8 = p7 * theta
+    p = _powers(theta)
     for i in range(ns):
-        w = _dense_weight(Pd, i, p1, p2, p3, p4, p5, p6, p7, p8)
+        w = _dense_weight(Pd, i, p)
         if w != 0.0:
             hw = h * w
             th += hw * K[i, 2]
