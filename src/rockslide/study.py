@@ -234,7 +234,6 @@ def render_figures(jobs, workers=None) -> list:
     import multiprocessing as mp
     import os
     import sys
-    import threading
     from concurrent.futures import ProcessPoolExecutor
 
     n = min(len(jobs), workers or os.cpu_count() or 1)

@@ -362,7 +362,7 @@ class _Run:
     def flush_log(self):
         """The compiled loop's event rows as :class:`Event` objects."""
         n = int(self.lg.pos[0])
-        names = [site.name for site in self.model.sites]
+        names = [self.site_name(k) for k in range(NSITE)]
         # (one conversion to Python floats for all rows: a float() per field costs more than the run's events)
         for row in self.lg.buf[:n].tolist():
             t, kind, k = row[lp.LG_T], lp.KINDS[int(row[lp.LG_KIND])], int(row[lp.LG_SITE])

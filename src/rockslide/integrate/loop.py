@@ -127,14 +127,13 @@ class SwitchWork(NamedTuple):
     """Work arrays of the switches, made once per call of :func:`run_hybrid` (no switch allocates):
     ``cw`` those of the state choice (:func:`~rockslide.integrate.modes.new_choose_work`),
     ``iw`` those of the impact laws (:func:`~rockslide.contact.impact_kernels.new_impact_work`),
-    the frame data ``fr`` of an impact (at the nearest features ``feat_any``), the velocities
+    the frame data ``fr`` of an impact (at the nearest features, ``cw.feat_any``), the velocities
     ``qd`` before it, a contact row ``Nj``, the law's ``out``, and the state before a switch
     (``old_cs``, ``old_sig``, ``old_feat``)."""
 
     cw: tuple
     iw: tuple
     fr: np.ndarray
-    feat_any: np.ndarray
     qd: np.ndarray
     Nj: np.ndarray
     out: np.ndarray
@@ -147,8 +146,8 @@ class SwitchWork(NamedTuple):
 def new_switch_work():
     """The :class:`SwitchWork` of one call of :func:`run_hybrid`."""
     return SwitchWork(
-        new_choose_work(), new_impact_work(), np.empty((NSITE, 5)), np.full(NSITE, -1, dtype=np.int64), np.empty(3),
-        np.empty(3), np.empty(7), np.empty(NSITE, dtype=np.int64), np.empty(NSITE), np.empty(NSITE, dtype=np.int64),
+        new_choose_work(), new_impact_work(), np.empty((NSITE, 5)), np.empty(3), np.empty(3), np.empty(7),
+        np.empty(NSITE, dtype=np.int64), np.empty(NSITE), np.empty(NSITE, dtype=np.int64),
     )  # fmt: skip
 
 
@@ -217,7 +216,7 @@ def _recent(pr, row, t):
 def _impact(j, cs, y, t, P, S, st, pr, lg, ws):
     """Site j closes: the impact law's velocities after into ``y`` (see ``_Run.impact``); ``ws``: :class:`SwitchWork`."""
     fr, qd, Nj, out = ws.fr, ws.qd, ws.Nj, ws.out
-    frame_data(S, y[0], y[1], y[2], ws.feat_any, fr)
+    frame_data(S, y[0], y[1], y[2], ws.cw.feat_any, fr)
     _, pivot = mode_of(cs)
     for m in range(3):
         qd[m] = y[NQ + m]
