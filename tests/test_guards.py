@@ -42,10 +42,16 @@ def test_max_steps_stops_at_the_count(nozaki, engine):
 def test_max_events_stops_at_the_count(nozaki, engine):
     res = rs.simulate(nozaki[True], SINE, 10.0, engine=engine, max_events=10)
     assert res.status == "failed" and "max_events = 10" in res.message
-    # ten located events; a switch may log more than one row (an impact and a slip onset)
+    # ten located events.  A switch may log more than one row (an impact and a slip onset), or
+    # none: a root within the consistency tolerance keeps the state, and is located again at once
     full = rs.simulate(nozaki[True], SINE, 10.0, engine=engine)
-    assert 10 <= len(res.events) < len(full.events)
-    assert res.t_end == pytest.approx(full.events[len(res.events) - 1].t, abs=1e-12)
+    n = len(res.events)
+    assert 5 <= n < len(full.events)
+    assert [(e.kind, e.site) for e in res.events] == [(e.kind, e.site) for e in full.events[:n]]
+    assert np.allclose([e.t for e in res.events], [e.t for e in full.events[:n]], rtol=0, atol=1e-12)
+    # it stopped at the switch of its last row, and far before the full run's next one
+    assert res.t_end == pytest.approx(res.events[-1].t, abs=1e-9)
+    assert full.events[n].t - res.t_end > 1e-3
 
 
 @pytest.mark.parametrize("engine", ["compiled", "python"])

@@ -108,7 +108,9 @@ BR_TA, BR_TB, BR_T0, BR_H = 0, 1, 2, 3
 
 class Tableau(NamedTuple):
     """An explicit Runge-Kutta tableau (see :class:`~rockslide.integrate.solvers.ExplicitRK`);
-    ``n_step``: the stages of a step, the others only for the dense output."""
+    ``n_step``: the stages of a step, the others only for the dense output;
+    ``fsal``: stage ``n_step`` is f at the step's end (``c = 1``, its row of ``A`` is ``b``),
+    taken from the end's event sample once the step is accepted."""
 
     A: np.ndarray
     b: np.ndarray
@@ -117,6 +119,7 @@ class Tableau(NamedTuple):
     e3: np.ndarray
     Pd: np.ndarray
     n_step: int
+    fsal: bool
 
 
 class Control(NamedTuple):
@@ -804,36 +807,45 @@ def advance(y, t, t_end, h, con, P, S, frc, tab, ctl, rec, br, sc):
                     return STEP_FAILED, t, h
                 fac = 1.0
         tn = t + h
-        # the stages of the dense output (from the step's own stages, before ynew is projected)
-        if not seated:
-            _stages(n_step, ns, t, h, y, K, A, c, cs, sig, feat, P, S, frc, ytmp, yd, lam, wk)
         res = project(cs, feat, ynew, P, S, wk)
-        # event samples: start, n_sub interior points on the dense output, end
+        # event samples: start, n_sub interior points on the dense output, end.  The end's
+        # first: its rates (at the projected state) are the next step's first stage and, with
+        # tab.fsal, the dense output's stage at the end, which the other dense stages read
         for k in range(NEV):
             G[0, k] = g_start[k]
         ths[0] = abs(y[2])
         oms[0] = y[NQ + 2]
         for j in range(3):
             inv[0, j] = inv_start[j]
-        for j in range(1, nsamp):
-            if j < nsamp - 1:
-                th = j / (n_sub + 1.0)
-                if seated:
-                    for m in range(NY):
-                        ytmp[m] = y[m]
-                else:
-                    dense_eval(y, K, Pd, h, th, ytmp)
-                aX, aY = exc_eval(t + th * h, ekind, epar, etab)
-                pen, pull, cone = event_values(cs, sig, feat, ytmp, aX, aY, P, S, enabled, con.touch_arm, g, yd, lam, wk)
-                ths[j] = abs(ytmp[2])
-                oms[j] = ytmp[NQ + 2]
-            else:
-                aX, aY = exc_eval(tn, ekind, epar, etab)
-                pen, pull, cone = event_values(cs, sig, feat, ynew, aX, aY, P, S, enabled, con.touch_arm, g, yd, lam, wk)
-                ths[j] = abs(ynew[2])
-                oms[j] = ynew[NQ + 2]
+        aX, aY = exc_eval(tn, ekind, epar, etab)
+        pen, pull, cone = event_values(cs, sig, feat, ynew, aX, aY, P, S, enabled, con.touch_arm, g, yd, lam, wk)
+        ths[nsamp - 1] = abs(ynew[2])
+        oms[nsamp - 1] = ynew[NQ + 2]
+        inv[nsamp - 1, 0] = pen
+        inv[nsamp - 1, 1] = pull
+        inv[nsamp - 1, 2] = cone
+        for k in range(NEV):
+            G[nsamp - 1, k] = g[k]
+        for m in range(NY):
+            yd_end[m] = yd[m]
+        if not seated:
+            i_dense = n_step
+            if tab.fsal:
                 for m in range(NY):
-                    yd_end[m] = yd[m]
+                    K[n_step, m] = yd_end[m]
+                i_dense = n_step + 1
+            _stages(i_dense, ns, t, h, y, K, A, c, cs, sig, feat, P, S, frc, ytmp, yd, lam, wk)
+        for j in range(1, nsamp - 1):
+            th = j / (n_sub + 1.0)
+            if seated:
+                for m in range(NY):
+                    ytmp[m] = y[m]
+            else:
+                dense_eval(y, K, Pd, h, th, ytmp)
+            aX, aY = exc_eval(t + th * h, ekind, epar, etab)
+            pen, pull, cone = event_values(cs, sig, feat, ytmp, aX, aY, P, S, enabled, con.touch_arm, g, yd, lam, wk)
+            ths[j] = abs(ytmp[2])
+            oms[j] = ytmp[NQ + 2]
             inv[j, 0] = pen
             inv[j, 1] = pull
             inv[j, 2] = cone

@@ -35,7 +35,9 @@ class ExplicitRK:
     zeros: none), ``Pd`` (dense output:
     ``y(t0 + x h) = y0 + h sum_i K_i sum_j Pd[i, j] x^(j+1)``),
     ``n_step`` (the stages a step needs; the rest serve the dense output
-    and are evaluated once a step is accepted; ``None``: all) and
+    and are evaluated once a step is accepted; ``None``: all; where the
+    first of the rest is f at the step's end, it is the rates the end's
+    event sample evaluates) and
     ``error_order`` (order of the embedded estimate).
     """
 
@@ -72,7 +74,18 @@ class ExplicitRK:
     def _make_tableau(self) -> Tableau:
         ns = len(self.b)
         e3 = np.zeros(ns) if self.e3 is None else self.e3
-        return Tableau(self.A, self.b, self.c, self.e, e3, pad_dense(self.Pd), ns if self.n_step is None else int(self.n_step))
+        n_step = ns if self.n_step is None else int(self.n_step)
+        return Tableau(self.A, self.b, self.c, self.e, e3, pad_dense(self.Pd), n_step, self._end_stage(n_step))
+
+    def _end_stage(self, n_step: int) -> bool:
+        """Whether the first dense-output stage (``n_step``) is f at the step's end: ``c = 1``
+        and its row of ``A`` is ``b`` (then the kernel takes it from the end's event sample, at
+        the projected state, instead of evaluating it again)."""
+        ns = len(self.b)
+        if n_step >= ns or self.c[n_step] != 1.0:
+            return False
+        b = np.asarray(self.b, dtype=float)
+        return bool(np.all(b[n_step:] == 0.0) and np.array_equal(np.asarray(self.A)[n_step], b))
 
     def control(self, excitation_step: float) -> Control:
         """The kernel's step control for an excitation's step bound."""

@@ -239,8 +239,8 @@ _D = [
     ],
 ]
 
-N_STEP = 13  # the 12 stages and f at the step's end (the first stage of the next step)
-N_ALL = N_STEP + len(_EXTRA)
+N_STEP = 12  # the stages of a step; stage 12 is f at the step's end (the next step's first)
+N_ALL = N_STEP + 1 + len(_EXTRA)
 
 
 def _tableau():
@@ -260,16 +260,16 @@ def _tableau():
     c[:12] = _C
     A[12, :12] = _B
     c[12] = 1.0
-    for i, (ci, row) in enumerate(_EXTRA, start=N_STEP):
+    for i, (ci, row) in enumerate(_EXTRA, start=N_STEP + 1):
         c[i] = ci
         for j, a in row.items():
             A[i, j] = a
     b = np.zeros(N_ALL)
     b[:12] = _B
     e = np.zeros(N_ALL)
-    e[:N_STEP] = _E5
+    e[: len(_E5)] = _E5
     e3 = np.zeros(N_ALL)
-    e3[:N_STEP] = _E3
+    e3[: len(_E3)] = _E3
     # F_m = h sum_i W[m, i] K_i
     W = np.zeros((7, N_ALL))
     W[0] = b
