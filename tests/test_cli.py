@@ -22,6 +22,20 @@ def test_json_summary(capsys):
     assert out["status"] == "overturned" and 0.85 < out["t_overturn"] < 1.15
 
 
+def test_the_command_ends_with_its_output_whole(tmp_path):
+    # the command skips the interpreter's teardown: its streams and files are complete, its status kept
+    csv = tmp_path / "run.csv"
+    argv = ["simulate", "--model", "no-slide", "--amplitude", "11", "--frequency", "0.5", "--json", "--out", str(csv)]
+    proc = subprocess.run([sys.executable, "-m", "rockslide", *argv], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    out = json.loads(proc.stdout)
+    assert out["status"] == "overturned" and 0.85 < out["t_overturn"] < 1.15
+    rows = csv.read_text().splitlines()
+    assert len(rows) > 100 and rows[-1].count(",") == rows[0].count(",")
+    bad = subprocess.run([sys.executable, "-m", "rockslide", *argv, "--rtol", "1"], capture_output=True, text=True, timeout=120)
+    assert bad.returncode == 2 and "rtol" in bad.stderr and "Traceback" not in bad.stderr
+
+
 def test_files_and_human_summary(tmp_path, capsys):
     csv, png = tmp_path / "run.csv", tmp_path / "run.png"
     code = main(["simulate", "--preset", "housner-block", "--amplitude", "8", "--frequency", "1", "--duration", "3",

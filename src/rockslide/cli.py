@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import atexit
 import json
 import math
 import os
 import sys
+import threading
 
 from .errors import ParameterError, SweepError
 
@@ -558,5 +560,26 @@ def main(argv=None) -> int:
     return 2
 
 
+def run() -> None:
+    """The ``rockslide`` command: :func:`main`, then the process ends with its status.
+
+    The interpreter's own teardown (freeing every module and compiled
+    function one by one) takes 0.15-0.4 s and keeps nothing, so it is
+    skipped: what a normal exit does that matters (threads not daemonic
+    joined, the exit handlers, the output streams flushed) is done here first.
+    """
+    code = main()
+    for t in threading.enumerate():
+        if t is not threading.current_thread() and not t.daemon:
+            t.join()
+    atexit._run_exitfuncs()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except OSError:  # a reader that closed its pipe (``| head``) takes no more
+            pass
+    os._exit(code)
+
+
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    run()
