@@ -53,6 +53,21 @@ CASES = {
 }
 
 
+#: cases whose landings end in a series of impacts microseconds apart (a Zeno series): within
+#: it round-off decides the order of the events (an impact, or a slip onset and end at once),
+#: so the engines' events are compared up to it, and the motion after it by the summary
+CHATTER = {"flight"}
+CHATTER_DT = 1e-5
+
+
+def _before_chatter(events):
+    """The events before the first two that are closer than CHATTER_DT."""
+    for i in range(1, len(events)):
+        if events[i].t - events[i - 1].t < CHATTER_DT:
+            return events[: i - 1]
+    return events
+
+
 def both(model, exc, duration, kw):
     return [rs.simulate(model, exc, duration, engine=e, **kw) for e in ("compiled", "python")]
 
@@ -63,9 +78,13 @@ def test_compiled_loop_equals_python_loop(name):
     rc, rp = both(model, exc, duration, kw)
     assert rc.status == rp.status, (rc.message, rp.message)
     assert rc.t_end == pytest.approx(rp.t_end, abs=1e-7)
-    assert [(e.kind, e.site) for e in rc.events] == [(e.kind, e.site) for e in rp.events]
-    assert len(rc.events) >= 3
-    for ec, ep in zip(rc.events, rp.events, strict=True):
+    ev_c, ev_p = rc.events, rp.events
+    if name in CHATTER:
+        ev_c, ev_p = _before_chatter(ev_c), _before_chatter(ev_p)
+        assert len(ev_c) < len(rc.events)  # there is a series, and the events before it
+    assert [(e.kind, e.site) for e in ev_c] == [(e.kind, e.site) for e in ev_p]
+    assert len(ev_c) >= 3
+    for ec, ep in zip(ev_c, ev_p, strict=True):
         assert ec.t == pytest.approx(ep.t, abs=1e-7), (ec, ep)
         if ec.kind == "impact":
             # (long bouncing series carry round-off to some 1e-8 here)
@@ -88,6 +107,8 @@ def test_compiled_loop_equals_python_loop(name):
         elif key in ("n_steps", "n_rejected"):
             # round-off may change a step size after a switch
             assert abs(vc - vp) <= 0.02 * vp + 2, key
+        elif key == "n_impacts" and name in CHATTER:
+            assert abs(vc - vp) <= 0.01 * vp + 2, key
         elif key not in ("events", "energy_residual", "max_constraint_residual", "max_penetration"):
             assert vc == vp, key
     # the saved states: round-off may change a step size after a switch, not the motion

@@ -305,11 +305,16 @@ class Dop853(ExplicitRK):
     The default ``rtol`` is ten times tighter than Dopri5's: near a
     rocking threshold, where the outcome turns on a few impact times, it
     classifies as a run at rtol 1e-12 does (at 1e-9 the longer steps
-    missed some), for some 15 % more steps.
+    missed some), for some 15 % more steps.  The default ``atol`` equals
+    it: the components of the state are of order one in SI units (m, rad,
+    m/s, rad/s), and a smaller one only makes the control chase each
+    component through its zeros (theta' at every turning point): at 1e-12
+    one step in four was rejected on the ``housner-block``, with no gain in
+    the event times against a run at rtol 1e-12.
     """
 
     rtol: float = 1e-10
-    atol: float = 1e-12
+    atol: float = 1e-10
     max_step: float = math.inf
 
     name = "dop853"
