@@ -242,3 +242,21 @@ def test_many_saved_states_in_one_step_fill_the_buffer_in_turns():
 def test_a_save_spacing_beyond_the_rows_a_run_keeps_is_refused():
     with pytest.raises(rs.ParameterError, match="save_dt"):
         rs.simulate(rs.preset("housner-block"), rs.Sine(1.0, 1.0), 10.0, save_dt=1e-9)
+
+
+def test_a_smooth_switch_goes_on_with_its_step():
+    from rockslide.dynamics.state import NQ, NY, OPEN, SLIP, STICK
+    from rockslide.integrate.kernel import restart_step
+
+    y_e = np.linspace(0.1, 1.8, NY)
+    rock_a, slip_a, rock_b = (np.array(c, dtype=np.int64) for c in ((STICK, OPEN), (SLIP, OPEN), (OPEN, STICK)))
+    seated = np.array((STICK, STICK), dtype=np.int64)
+    # a slip onset on the pivot: the velocities as they were, to round-off
+    y = y_e.copy()
+    y[NQ] += 1e-15
+    assert restart_step(1e-4, 0.05, rock_a, slip_a, y_e, y) == 0.05
+    # an impact (the velocities jump), a new pivot, an uplift: a new state's first step
+    y[NQ + 2] = -0.5 * y_e[NQ + 2]
+    assert restart_step(1e-4, 0.05, rock_a, slip_a, y_e, y) == -1e-4
+    assert restart_step(1e-4, 0.05, rock_a, rock_b, y_e, y_e.copy()) == -1e-4
+    assert restart_step(1e-4, 0.05, seated, rock_a, y_e, y_e.copy()) == -1e-4

@@ -86,6 +86,8 @@ PEAK_XTOL = 1e-12
 # the first step after a switch: this fraction of |theta'| / |theta''|, not below RESTART_H_MIN (s)
 RESTART_FRACTION = 0.25
 RESTART_H_MIN = 1e-12
+#: velocities (relative to 1 + |q'|) a switch that goes on with its step may change by
+SMOOTH_SWITCH_DV = 1e-9
 #: columns of a tableau's dense-output coefficients ``Pd`` as the kernel takes them (powers theta^1..theta^8)
 PD_DEGREE = 8
 
@@ -665,6 +667,27 @@ def error_norm(K, e, e3, n_step, y, ynew, h, atol, rtol, em, em3):
     if err3 == 0.0:
         return math.sqrt(err5 / ERR_DIM)
     return err5 / math.sqrt((err5 + 0.01 * err3) * ERR_DIM)
+
+
+@njit(cache=True, _nrt=False)
+def restart_step(h_first, h_event, cs_before, cs_after, y_event, y):
+    """The step to give :func:`advance` after a switch at an event located in a step of ``h_event``.
+
+    A switch that keeps the body rocking on the same pivot and leaves its
+    velocities as they were (a slip onset or end, the rocking and
+    static-limit marks, a pull logged) changes no time scale of the motion:
+    it goes on with the step it had.  Any other (an impact, an uplift, a
+    landing, free flight) starts a new state with ``-h_first`` (see
+    :func:`advance`).  ``y_event``, ``y``: the state before and after the switch.
+    """
+    pivot = mode_of(cs_before)[1]
+    if pivot < 0 or mode_of(cs_after)[1] != pivot:
+        return -h_first
+    for m in range(NQ, NQ + 3):
+        # (the new state's projection moves them by round-off; an impact changes them)
+        if abs(y[m] - y_event[m]) > SMOOTH_SWITCH_DV * (1.0 + abs(y_event[m])):
+            return -h_first
+    return h_event
 
 
 @njit(cache=True, _nrt=False)

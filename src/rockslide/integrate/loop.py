@@ -129,7 +129,7 @@ class SwitchWork(NamedTuple):
     ``iw`` those of the impact laws (:func:`~rockslide.contact.impact_kernels.new_impact_work`),
     the frame data ``fr`` of an impact (at the nearest features, ``cw.feat_any``), the velocities
     ``qd`` before it, a contact row ``Nj``, the law's ``out``, and the state before a switch
-    (``old_cs``, ``old_sig``, ``old_feat``)."""
+    (``old_cs``, ``old_sig``, ``old_feat``; ``before_cs``: the site states before an event's whole switch)."""
 
     cw: tuple
     iw: tuple
@@ -140,6 +140,7 @@ class SwitchWork(NamedTuple):
     old_cs: np.ndarray
     old_sig: np.ndarray
     old_feat: np.ndarray
+    before_cs: np.ndarray
 
 
 @njit(cache=True)
@@ -148,6 +149,7 @@ def new_switch_work():
     return SwitchWork(
         new_choose_work(), new_impact_work(), np.empty((NSITE, 5)), np.empty(3), np.empty(3), np.empty(7),
         np.empty(NSITE, dtype=np.int64), np.empty(NSITE), np.empty(NSITE, dtype=np.int64),
+        np.empty(NSITE, dtype=np.int64),
     )  # fmt: skip
 
 
@@ -438,6 +440,8 @@ def run_hybrid(y, con, P, S, frc, tab, ctl, rec, rec_step, st, lg, pr):
             _fail(pr, FAIL_STALL, t_e, -1, 0.0)
             return END_FAILED
         _copy(y_e, y)
+        for j in range(NSITE):
+            ws.before_cs[j] = con.cs[j]
         sw = switch(k, con, y, t_e, P, S, frc, st, pr, lg, ws)
         if sw == SW_OVERTURNED:
             return END_OVERTURNED
@@ -447,5 +451,5 @@ def run_hybrid(y, con, P, S, frc, tab, ctl, rec, rec_step, st, lg, pr):
             con.touch_arm[:] = True
         _save(rec, t_e, y, con)
         if ctl.adaptive:
-            h = -st.h_first
+            h = kn.restart_step(st.h_first, br.tsub[kn.BR_H], ws.before_cs, con.cs, y_e, y)
         lp[LP_H] = h
