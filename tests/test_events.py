@@ -124,3 +124,25 @@ def test_the_tilt_alone_is_the_dense_outputs_tilt_to_the_bit():
         x = rng.uniform()
         kn.dense_eval(y0, K, Pd, h, x, out)
         assert kn.dense_tilt(y0, K, Pd, h, x) == (out[2], out[NQ + 2])
+
+
+def test_the_samples_weights_made_once_give_the_dense_output_to_the_bit():
+    # the interior event samples take their weights from the scratch (made once per loop call)
+    from rockslide.dynamics.state import NY
+    from rockslide.integrate import kernel as kn
+    from rockslide.integrate.solvers import Dop853, Dopri5
+
+    rng = np.random.default_rng(11)
+    for solver in (Dop853(), Dopri5()):
+        tab = solver.tableau()
+        sc = kn.new_scratch(tab, solver.n_sub)
+        assert sc.wsub.shape == (solver.n_sub, len(tab.b))
+        out, ref = np.empty(NY), np.empty(NY)
+        for _ in range(50):
+            y0 = rng.normal(size=NY)
+            K = rng.normal(size=(len(tab.b), NY)) * 10.0 ** rng.uniform(-6, 3)
+            h = 10.0 ** rng.uniform(-8, 0)
+            for j in range(1, solver.n_sub + 1):
+                kn.dense_at(y0, K, sc.wsub[j - 1], h, out)
+                kn.dense_eval(y0, K, tab.Pd, h, j / (solver.n_sub + 1.0), ref)
+                assert np.array_equal(out, ref)

@@ -380,7 +380,7 @@ class _Run:
     # --- the reference loop --------------------------------------------------------
     def _run_reference(self, y, st: ContactState):
         br = kn.new_bracket(self.tab, self.ctl.n_sub)
-        sc = kn.new_scratch(len(self.tab.b), self.ctl.n_sub)
+        sc = kn.new_scratch(self.tab, self.ctl.n_sub)
         t = 0.0
         status = "completed"
         message = _completed()

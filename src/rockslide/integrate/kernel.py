@@ -193,7 +193,9 @@ class Scratch(NamedTuple):
     those at a step's samples (``ths``, ``oms``: ``|theta|`` and ``theta'``
     there, ``inv``/``inv_start``: the invariants); ``arm``, ``mask``: the
     sign test's; ``em``, ``em3``: the error estimates; ``roots``: the
-    located events; ``bst``: Brent's state; ``wk``: the rates' work arrays.
+    located events; ``bst``: Brent's state; ``wk``: the rates' work arrays;
+    ``wsub``: the dense-output weights of the interior samples (row j - 1 at
+    ``theta = j / (n_sub + 1)``, from :func:`dense_weights`).
     """
 
     K: np.ndarray
@@ -217,17 +219,22 @@ class Scratch(NamedTuple):
     roots: np.ndarray
     bst: np.ndarray
     wk: tuple
+    wsub: np.ndarray
 
 
 @njit(cache=True)
-def new_scratch(n_stages, n_sub):
-    """Work arrays (:class:`Scratch`) for a tableau of ``n_stages`` stages and ``n_sub`` event samples inside a step."""
+def new_scratch(tab, n_sub):
+    """Work arrays (:class:`Scratch`) for steps of the tableau ``tab`` with ``n_sub`` event samples inside."""
+    n_stages = tab.b.shape[0]
     nsamp = n_sub + 2
     e = np.empty
+    wsub = e((n_sub, n_stages))
+    for j in range(1, n_sub + 1):
+        dense_weights(tab.Pd, j / (n_sub + 1.0), wsub[j - 1])
     return Scratch(
         e((n_stages, NY)), e(NY), e(NY), e(NY), e(NY), e(NY), e((NSITE, 2)), e(NEV), e(NEV),
         e((nsamp, NEV)), e(nsamp), e(nsamp), e((nsamp, 3)), e(3), np.zeros(NEV, dtype=np.bool_),
-        np.zeros(NEV, dtype=np.bool_), e(NERR), e(NERR), e(NEV), e(8), new_work(),
+        np.zeros(NEV, dtype=np.bool_), e(NERR), e(NERR), e(NEV), e(8), new_work(), wsub,
     )  # fmt: skip
 
 
@@ -436,6 +443,15 @@ def _dense_weight(Pd, i, p):
     return w
 
 
+@njit(cache=True, inline="always", _nrt=False)
+def _add_stage(out, K, i, h, w):
+    """``out += h w K_i`` (rows of zero weight skipped)."""
+    if w != 0.0:
+        hw = h * w
+        for m in range(NY):
+            out[m] += hw * K[i, m]
+
+
 @njit(cache=True, _nrt=False)
 def dense_eval(y0, K, Pd, h, theta, out):
     """Dense output ``y(t0 + theta h) = y0 + h sum_i K_i sum_j Pd_ij theta^(j+1)``.
@@ -448,11 +464,24 @@ def dense_eval(y0, K, Pd, h, theta, out):
         out[m] = y0[m]
     p = _powers(theta)
     for i in range(ns):
-        w = _dense_weight(Pd, i, p)
-        if w != 0.0:
-            hw = h * w
-            for m in range(NY):
-                out[m] += hw * K[i, m]
+        _add_stage(out, K, i, h, _dense_weight(Pd, i, p))
+
+
+@njit(cache=True, _nrt=False)
+def dense_weights(Pd, theta, w):
+    """The stages' weights ``w_i = sum_j Pd_ij theta^(j+1)`` of the dense output at ``theta`` (those of :func:`dense_eval`)."""
+    p = _powers(theta)
+    for i in range(Pd.shape[0]):
+        w[i] = _dense_weight(Pd, i, p)
+
+
+@njit(cache=True, _nrt=False)
+def dense_at(y0, K, w, h, out):
+    """:func:`dense_eval` with the weights ``w`` of its ``theta`` made beforehand (:func:`dense_weights`): the same sums."""
+    for m in range(NY):
+        out[m] = y0[m]
+    for i in range(w.shape[0]):
+        _add_stage(out, K, i, h, w[i])
 
 
 @njit(cache=True, _nrt=False)
@@ -864,7 +893,7 @@ def advance(y, t, t_end, h, con, P, S, frc, tab, ctl, rec, br, sc):
                 for m in range(NY):
                     ytmp[m] = y[m]
             else:
-                dense_eval(y, K, Pd, h, th, ytmp)
+                dense_at(y, K, sc.wsub[j - 1], h, ytmp)
             aX, aY = exc_eval(t + th * h, ekind, epar, etab)
             pen, pull, cone = event_values(cs, sig, feat, ytmp, aX, aY, P, S, enabled, con.touch_arm, g, yd, lam, wk)
             ths[j] = abs(ytmp[2])

@@ -387,7 +387,7 @@ def run_hybrid(y, con, P, S, frc, tab, ctl, rec, rec_step, st, lg, pr):
     # the work arrays (of the steps, the event bracket and the switches) are made here,
     # not passed in, which keeps a call short; nothing the loop calls allocates
     br = kn.new_bracket(tab, ctl.n_sub)
-    sc = kn.new_scratch(tab.b.shape[0], ctl.n_sub)
+    sc = kn.new_scratch(tab, ctl.n_sub)
     ws = new_switch_work()
     lp = pr.lp
     t = lp[LP_T]
