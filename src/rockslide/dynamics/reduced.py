@@ -141,7 +141,7 @@ def _sdd(site, k, qdd0, qdd1, qdd2, J, ydot):
     ydot[NQ + i0 + 1] = (a00 * b1 - a01 * b0) / det
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, inline="always", _nrt=False)
 def _reduced_solve(cs, sig, sn, feat, y, aX, aY, P, S, lam, wk, ydot):
     """Steps 1-3 of the module docstring for the closed sites; fills ``q''`` in ``ydot`` and ``lam``."""
     M = P[P_M]
@@ -250,17 +250,25 @@ def solve_rates(cs, sig, feat, y, aX, aY, P, S, ydot, lam, wk):
     ``mu |lam_n|``: solved again with ``sn = -1``.  A site without a normal
     direction (a degenerate profile pair) gives NaN.
     """
-    sn = (1.0, 1.0)
-    ok = _reduced_solve(cs, sig, sn, feat, y, aX, aY, P, S, lam, wk, ydot)
     mode, _ = mode_of(cs)
-    if ok and mode == ROCK_SLIP:
+    sn0 = 1.0
+    sn1 = 1.0
+    ok = False
+    # (one call site of the solve, inlined here: the call's arguments cost a fifth of a right-hand side)
+    for attempt in range(2):
+        ok = _reduced_solve(cs, sig, (sn0, sn1), feat, y, aX, aY, P, S, lam, wk, ydot)
+        if not ok or attempt == 1 or mode != ROCK_SLIP:
+            break
         redo = False
         for k in range(NSITE):
             if cs[k] == SLIP and lam[k, 0] < 0.0 and holds_pull(P, cs, feat, k):
-                sn = (-1.0, sn[1]) if k == 0 else (sn[0], -1.0)
+                if k == 0:
+                    sn0 = -1.0
+                else:
+                    sn1 = -1.0
                 redo = True
-        if redo:
-            ok = _reduced_solve(cs, sig, sn, feat, y, aX, aY, P, S, lam, wk, ydot)
+        if not redo:
+            break
     if not ok:
         for i in range(NQ, 2 * NQ):
             ydot[i] = math.nan
