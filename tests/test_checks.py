@@ -104,3 +104,31 @@ def test_a_solver_with_a_tableau_of_its_own_is_stepped_with_it():
     own = Halved().tableau()
     np.testing.assert_array_equal(own.b, Dop853.b * 0.5)
     np.testing.assert_array_equal(Dop853().tableau().b, Dop853.b)
+
+
+def test_dop853s_absolute_tolerance_follows_its_relative_one():
+    from rockslide.integrate.solvers import Dop853
+
+    assert Dop853().atol == Dop853().rtol == 1e-10
+    assert Dop853(rtol=1e-12).atol == 1e-12
+    assert Dop853(rtol=1e-12, atol=1e-9).atol == 1e-9
+    with pytest.raises(rs.ParameterError, match="atol"):
+        Dop853(atol=-1.0)
+    # a tighter rtol alone tightens the run.  The block released from rest at theta0 rocks on
+    # its corner until theta = 0; the time is the energy integral int dtheta / |theta'|, with
+    # |theta'|^2 = 4 p^2 sin(alpha - theta0 + x) sin(x), theta = theta0 - u^2, x = u^2 / 2
+    # (no cancellation), by 40-point Gauss-Legendre (smooth in u).  An atol held at 1e-10
+    # leaves the run at rtol 1e-12 1.3e-12 s off; following rtol, 2.4e-13 s.
+    M, I, g, b, h, th0 = 18000.0, 11580.0, 9.81, 0.7, 1.2, 0.15
+    R, alpha = math.hypot(b, h), math.atan2(b, h)
+    p2 = M * g * R / (I + M * R * R)
+    x, w = np.polynomial.legendre.leggauss(40)
+    u = 0.5 * math.sqrt(th0) * (x + 1.0)
+    speed = np.sqrt(4.0 * p2 * np.sin(alpha - th0 + 0.5 * u * u) * np.sin(0.5 * u * u)) / u
+    t_exact = 0.5 * math.sqrt(th0) * float(np.dot(w, 2.0 / speed))
+    model = rs.preset("housner-block")
+    d = model.describe()
+    assert (d["M"], d["I"], d["g"], d["b"], d["h"]) == (M, I, g, b, h)
+    r = rs.simulate(model, rs.Sine(0.0, 1.0), 0.5, theta0=th0, save_dt=-1, rtol=1e-12)
+    t_impact = next(e.t for e in r.events if e.kind == "impact")
+    assert abs(t_impact - t_exact) < 6e-13

@@ -303,18 +303,20 @@ class Dop853(ExplicitRK):
     step and three more for the dense output: fewer, longer steps than
     :class:`~rockslide.integrate.solvers.Dopri5` where the motion is smooth.
     The default ``rtol`` is ten times tighter than Dopri5's: near a
-    rocking threshold, where the outcome turns on a few impact times, it
-    classifies as a run at rtol 1e-12 does (at 1e-9 the longer steps
-    missed some), for some 15 % more steps.  The default ``atol`` equals
-    it: the components of the state are of order one in SI units (m, rad,
-    m/s, rad/s), and a smaller one only makes the control chase each
-    component through its zeros (theta' at every turning point): at 1e-12
-    one step in four was rejected on the ``housner-block``, with no gain in
-    the event times against a run at rtol 1e-12.
+    rocking threshold, where the outcome turns on a few impact times, the
+    longer steps at 1e-9 classified some runs unlike a run at rtol 1e-12
+    (for some 15 % more steps; single points next to a threshold still flip
+    with any change of the last digits: the response there is chaotic, see
+    ``docs/model.md``).  ``atol`` is ``rtol`` unless given: the components
+    of the state are of order one in SI units (m, rad, m/s, rad/s), and a
+    smaller one only makes the control chase each component through its
+    zeros (theta' at every turning point): at 1e-12 beside rtol 1e-10 one
+    step in four was rejected on the ``housner-block``, with no gain in the
+    event times against a run at rtol 1e-12.
     """
 
     rtol: float = 1e-10
-    atol: float = 1e-10
+    atol: float | None = None  # type: ignore[assignment]
     max_step: float = math.inf
 
     name = "dop853"
@@ -324,4 +326,6 @@ class Dop853(ExplicitRK):
     adaptive = True
 
     def __post_init__(self):
+        if self.atol is None:
+            object.__setattr__(self, "atol", self.rtol)
         self.check_tolerances()
