@@ -54,18 +54,26 @@ CASES = {
 
 
 #: cases whose landings end in a series of impacts microseconds apart (a Zeno series): within
-#: it round-off decides the order of the events (an impact, or a slip onset and end at once),
-#: so the engines' events are compared up to it, and the motion after it by the summary
+#: one, round-off decides the order of the events (an impact, or a slip onset and end at once),
+#: so the engines' events are compared up to the first place they part, which must lie in such
+#: a series, and the motion after it by the summary
 CHATTER = {"flight"}
 CHATTER_DT = 1e-5
 
 
-def _before_chatter(events):
-    """The events before the first two that are closer than CHATTER_DT."""
-    for i in range(1, len(events)):
-        if events[i].t - events[i - 1].t < CHATTER_DT:
-            return events[: i - 1]
-    return events
+def _agreeing(ec_all, ep_all):
+    """The events both engines give alike (kind, site, time to 1e-7 s), up to the first that differ."""
+    n = 0
+    for ec, ep in zip(ec_all, ep_all, strict=False):
+        if (ec.kind, ec.site) != (ep.kind, ep.site) or abs(ec.t - ep.t) > 1e-7:
+            break
+        n += 1
+    return ec_all[:n], ep_all[:n]
+
+
+def _in_series(events, i):
+    """Whether event i lies in a Zeno series (it follows the one before within CHATTER_DT)."""
+    return 0 < i < len(events) and events[i].t - events[i - 1].t < CHATTER_DT
 
 
 def both(model, exc, duration, kw):
@@ -80,13 +88,19 @@ def test_compiled_loop_equals_python_loop(name):
     assert rc.t_end == pytest.approx(rp.t_end, abs=1e-7)
     ev_c, ev_p = rc.events, rp.events
     if name in CHATTER:
-        ev_c, ev_p = _before_chatter(ev_c), _before_chatter(ev_p)
-        assert len(ev_c) < len(rc.events)  # there is a series, and the events before it
+        ev_c, ev_p = _agreeing(ev_c, ev_p)
+        n = len(ev_c)
+        if n < max(len(rc.events), len(rp.events)):
+            # they part within a series (or one has events the other has not), after all of
+            # the flight before it
+            assert all(_in_series(r.events, n) for r in (rc, rp) if n < len(r.events)), n
+            assert n >= 100
     assert [(e.kind, e.site) for e in ev_c] == [(e.kind, e.site) for e in ev_p]
     assert len(ev_c) >= 3
-    for ec, ep in zip(ev_c, ev_p, strict=True):
+    for i, (ec, ep) in enumerate(zip(ev_c, ev_p, strict=True)):
         assert ec.t == pytest.approx(ep.t, abs=1e-7), (ec, ep)
-        if ec.kind == "impact":
+        # (within a Zeno series an impact at a crawl may stick in one engine and slide in the other)
+        if ec.kind == "impact" and not (name in CHATTER and _in_series(ev_c, i)):
             # (long bouncing series carry round-off to some 1e-8 here)
             assert ec.regime == ep.regime
             assert ec.omega_after == pytest.approx(ep.omega_after, abs=1e-6)

@@ -565,18 +565,19 @@ def run() -> None:
 
     The interpreter's own teardown (freeing every module and compiled
     function one by one) takes 0.15-0.4 s and keeps nothing, so it is
-    skipped: what a normal exit does that matters (threads not daemonic
-    joined, the exit handlers, the output streams flushed) is done here first.
+    skipped: what a normal exit does that matters is done here first, in
+    its order (threads not daemonic joined with their shutdown hooks, as
+    the interpreter's ``threading._shutdown`` does; the exit handlers; the
+    output streams flushed).
     """
     code = main()
-    for t in threading.enumerate():
-        if t is not threading.current_thread() and not t.daemon:
-            t.join()
+    threading._shutdown()  # type: ignore[attr-defined]
     atexit._run_exitfuncs()
     for stream in (sys.stdout, sys.stderr):
         try:
-            stream.flush()
-        except OSError:  # a reader that closed its pipe (``| head``) takes no more
+            if stream is not None:
+                stream.flush()
+        except (OSError, ValueError):  # a closed stream, or a reader gone (``| head``), takes no more
             pass
     os._exit(code)
 

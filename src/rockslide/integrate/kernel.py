@@ -703,8 +703,9 @@ def restart_step(h_first, h_event, cs_before, cs_after, y_event, y):
     """The step to give :func:`advance` after a switch at an event located in a step of ``h_event``.
 
     A switch that keeps the body rocking on the same pivot and leaves its
-    velocities as they were (a slip onset or end, the rocking and
-    static-limit marks, a pull logged) changes no time scale of the motion:
+    velocities as they were (a slip onset or end, the pivot passing from
+    its face to a corner or back, the rocking and static-limit marks, a
+    pull logged) changes no time scale of the motion:
     it goes on with the step it had.  Any other (an impact, an uplift, a
     landing, free flight) starts a new state with ``-h_first`` (see
     :func:`advance`).  ``y_event``, ``y``: the state before and after the switch.

@@ -101,7 +101,8 @@ class Settings(NamedTuple):
     """A run's settings: its end, event tolerance, first step and the impact law.
 
     ``h_first``: the first step of a state (adaptive: at most this, except
-    while rocking on a pivot, see ``advance``); ``law``/``law_par`` and ``plastic``/``plastic_par``: the
+    while rocking on a pivot, see ``advance``, and after a switch that goes on
+    with its step, see ``kernel.restart_step``); ``law``/``law_par`` and ``plastic``/``plastic_par``: the
     impact law and its plastic version (codes of
     :mod:`~rockslide.contact.impact_kernels`); ``mu``, ``mu0``: friction of
     an impact (infinite in the no-slide model); ``Md``: ``(M, M, I)``.

@@ -307,12 +307,15 @@ class Dop853(ExplicitRK):
     longer steps at 1e-9 classified some runs unlike a run at rtol 1e-12
     (for some 15 % more steps; single points next to a threshold still flip
     with any change of the last digits: the response there is chaotic, see
-    ``docs/model.md``).  ``atol`` is ``rtol`` unless given: the components
-    of the state are of order one in SI units (m, rad, m/s, rad/s), and a
-    smaller one only makes the control chase each component through its
-    zeros (theta' at every turning point): at 1e-12 beside rtol 1e-10 one
-    step in four was rejected on the ``housner-block``, with no gain in the
-    event times against a run at rtol 1e-12.
+    ``docs/model.md``).  ``atol`` is ``rtol`` unless given (and
+    :func:`dataclasses.replace` gives it: it passes the current one): the
+    components of the state are of order one in SI units (m, rad, m/s,
+    rad/s), and a smaller one makes the control chase each component
+    through its zeros (theta' at every turning point).  At 1e-12 beside
+    rtol 1e-10 one step in four was rejected on the ``housner-block``; the
+    impact times of ``benchmarks/compare.py`` are 1.2e-10 s from a run at
+    rtol 1e-12 with atol 1e-10 against 2e-11 s with 1e-12, both within the
+    tolerance the study needs.
     """
 
     rtol: float = 1e-10
