@@ -189,3 +189,17 @@ def test_batches_cover_every_task_once_in_order_and_stay_small():
         assert all(1 <= len(c) <= MAX_BATCH for c in chunks)
         if n >= 8 * workers * MAX_BATCH:
             assert max(len(c) for c in chunks) == MAX_BATCH  # large sweeps send full chunks
+
+
+def test_a_store_of_another_integrator_revision_is_not_resumed(tmp_path, monkeypatch):
+    # its runs would mix two integrators' last digits (single points near a threshold differ)
+    from rockslide import study
+
+    out = tmp_path / "m.parquet"
+    spec = SweepSpec("nozaki2009", True, {}, (1.0,), axis(5.0, 7.0, 1.0, "amplitude"), tol=0.5)
+    first = run_map(spec, out)
+    assert len(run_map(spec, out).rows) == len(first.rows)  # the same revision resumes
+    monkeypatch.setattr(study, "NUMERICS", study.NUMERICS + 1)
+    with pytest.raises(rs.ParameterError, match="numerics"):
+        run_map(spec, out)
+    assert len(run_map(spec, out, overwrite=True).rows) == len(first.rows)

@@ -13,7 +13,7 @@ from pathlib import Path
 
 from .errors import ParameterError
 from .excitation import Sine
-from .integrate import simulate
+from .integrate import NUMERICS, simulate
 from .io import RunStore, make_progress
 from .model import preset
 from .sweep import SweepSpec, axis, frequency_amplitude_map, key, make_executor
@@ -36,6 +36,8 @@ def run_stored(
     that identify a run in the store.
     """
     progress = progress or make_progress(quiet=True)
+    # the runs of a store come from one revision of the integrator: another one's are not resumed
+    inputs = {**inputs, "numerics": NUMERICS}
     # an executor passed in belongs to the caller (it may serve several sweeps): it is not closed here
     own = not hasattr(scheduler, "map_unordered")
     executor = make_executor(scheduler, workers)
