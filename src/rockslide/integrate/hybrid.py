@@ -457,7 +457,7 @@ class _Run:
             y = np.ascontiguousarray(y, dtype=float)  # advance checks its energy balance at the start
             self.save(t_e, y, st)
             if self.solver.adaptive:
-                h = kn.restart_step(self.solver.first_step(), br.tsub[kn.BR_H], cs_before, st.cs, y_e, y)
+                h = kn.restart_step(self.solver.first_step(), br.tsub[kn.BR_H_PROPOSED], cs_before, st.cs, y_e, y)
         if code == kn.REACHED_END or code == kn.STEP_FAILED:
             self.y_last = y
         return status, message, t

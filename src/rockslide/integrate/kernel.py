@@ -104,8 +104,9 @@ def pad_dense(Pd: np.ndarray) -> np.ndarray:
 
 # Recorder.pos slots: rows written, time of the last one
 REC_N, REC_LAST = 0, 1
-# Bracket.tsub slots: the crossing's sub-interval [TA, TB], the step's start and size
-BR_TA, BR_TB, BR_T0, BR_H = 0, 1, 2, 3
+# Bracket.tsub slots: the crossing's sub-interval [TA, TB], the step's start and size, and
+# the step the control had proposed (larger where the step was cut at a breakpoint)
+BR_TA, BR_TB, BR_T0, BR_H, BR_H_PROPOSED = 0, 1, 2, 3, 4
 
 
 class Tableau(NamedTuple):
@@ -172,7 +173,7 @@ class Recorder(NamedTuple):
 class Bracket(NamedTuple):
     """The step holding an event: start ``y0``, stages ``K``, dense output ``Pd``,
     event values ``G`` at the ends of the crossing's sub-interval, the crossing
-    events ``mask`` and ``tsub = [TA, TB, T0, H]``."""
+    events ``mask`` and ``tsub = [TA, TB, T0, H, H_PROPOSED]``."""
 
     y0: np.ndarray
     K: np.ndarray
@@ -242,7 +243,7 @@ def new_scratch(tab, n_sub):
 def new_bracket(tab, n_sub):
     """An empty :class:`Bracket` for steps of the tableau ``tab`` with ``n_sub`` event samples inside."""
     return Bracket(
-        np.empty(NY), np.empty((tab.b.shape[0], NY)), tab.Pd, np.empty((2, NEV)), np.empty(4),
+        np.empty(NY), np.empty((tab.b.shape[0], NY)), tab.Pd, np.empty((2, NEV)), np.empty(5),
         np.zeros(NEV, dtype=np.bool_), n_sub,
     )  # fmt: skip
 
@@ -700,7 +701,7 @@ def error_norm(K, e, e3, n_step, y, ynew, h, atol, rtol, em, em3):
 
 @njit(cache=True, _nrt=False)
 def restart_step(h_first, h_event, cs_before, cs_after, y_event, y):
-    """The step to give :func:`advance` after a switch at an event located in a step of ``h_event``.
+    """The step to give :func:`advance` after a switch at an event in a step the control proposed as ``h_event``.
 
     A switch that keeps the body rocking on the same pivot and leaves its
     velocities as they were (a slip onset or end, the pivot passing from
@@ -919,6 +920,7 @@ def advance(y, t, t_end, h, con, P, S, frc, tab, ctl, rec, br, sc):
             br.tsub[BR_TB] = tn if jc + 1 == nsamp - 1 else t + h * (jc + 1.0) / (n_sub + 1.0)
             br.tsub[BR_T0] = t
             br.tsub[BR_H] = h
+            br.tsub[BR_H_PROPOSED] = max(h, h_free)
             return EVENT, t, h
         # commit the step
         for j in range(1, nsamp):

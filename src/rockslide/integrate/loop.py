@@ -452,5 +452,5 @@ def run_hybrid(y, con, P, S, frc, tab, ctl, rec, rec_step, st, lg, pr):
             con.touch_arm[:] = True
         _save(rec, t_e, y, con)
         if ctl.adaptive:
-            h = kn.restart_step(st.h_first, br.tsub[kn.BR_H], ws.before_cs, con.cs, y_e, y)
+            h = kn.restart_step(st.h_first, br.tsub[kn.BR_H_PROPOSED], ws.before_cs, con.cs, y_e, y)
         lp[LP_H] = h
