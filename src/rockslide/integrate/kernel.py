@@ -721,6 +721,22 @@ def restart_step(h_first, h_event, cs_before, cs_after, y_event, y):
     return h_event
 
 
+@njit(cache=True, inline="always", _nrt=False)
+def _sample(j, ts, ys, cs, sig, feat, P, S, frc, con, sc):
+    """Event sample ``j`` of a step, at ``(ts, ys)``: the event values in ``sc.G[j]``, ``|theta|``,
+    ``theta'`` and the invariants in ``sc.ths``, ``sc.oms``, ``sc.inv``; the rates there in ``sc.yd``."""
+    aX, aY = exc_eval(ts, frc.kind, frc.par, frc.tab)
+    g = sc.g
+    pen, pull, cone = event_values(cs, sig, feat, ys, aX, aY, P, S, con.enabled, con.touch_arm, g, sc.yd, sc.lam, sc.wk)
+    sc.ths[j] = abs(ys[2])
+    sc.oms[j] = ys[NQ + 2]
+    sc.inv[j, 0] = pen
+    sc.inv[j, 1] = pull
+    sc.inv[j, 2] = cone
+    for k in range(NEV):
+        sc.G[j, k] = g[k]
+
+
 @njit(cache=True, _nrt=False)
 def advance(y, t, t_end, h, con, P, S, frc, tab, ctl, rec, br, sc):
     """Step the contact state ``con`` from ``(t, y)`` towards ``t_end``.
@@ -871,15 +887,7 @@ def advance(y, t, t_end, h, con, P, S, frc, tab, ctl, rec, br, sc):
         oms[0] = y[NQ + 2]
         for j in range(3):
             inv[0, j] = inv_start[j]
-        aX, aY = exc_eval(tn, ekind, epar, etab)
-        pen, pull, cone = event_values(cs, sig, feat, ynew, aX, aY, P, S, enabled, con.touch_arm, g, yd, lam, wk)
-        ths[nsamp - 1] = abs(ynew[2])
-        oms[nsamp - 1] = ynew[NQ + 2]
-        inv[nsamp - 1, 0] = pen
-        inv[nsamp - 1, 1] = pull
-        inv[nsamp - 1, 2] = cone
-        for k in range(NEV):
-            G[nsamp - 1, k] = g[k]
+        _sample(nsamp - 1, tn, ynew, cs, sig, feat, P, S, frc, con, sc)
         for m in range(NY):
             yd_end[m] = yd[m]
         if not seated:
@@ -896,15 +904,7 @@ def advance(y, t, t_end, h, con, P, S, frc, tab, ctl, rec, br, sc):
                     ytmp[m] = y[m]
             else:
                 dense_at(y, K, sc.wsub[j - 1], h, ytmp)
-            aX, aY = exc_eval(t + th * h, ekind, epar, etab)
-            pen, pull, cone = event_values(cs, sig, feat, ytmp, aX, aY, P, S, enabled, con.touch_arm, g, yd, lam, wk)
-            ths[j] = abs(ytmp[2])
-            oms[j] = ytmp[NQ + 2]
-            inv[j, 0] = pen
-            inv[j, 1] = pull
-            inv[j, 2] = cone
-            for k in range(NEV):
-                G[j, k] = g[k]
+            _sample(j, t + th * h, ytmp, cs, sig, feat, P, S, frc, con, sc)
         jc = first_crossing_into(G, armed, arm_scratch, mask)
         if jc >= 0:
             for m in range(NY):
