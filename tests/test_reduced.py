@@ -111,3 +111,39 @@ def _normal(site, y, k):
 
     nx, ny, _, _, _, _ = base_normal(site, y[s_index(k) + 1])
     return nx, ny
+
+
+def test_corner_closed_form_equals_the_general_elimination_to_the_bit():
+    """The closed form of a corner rocking on flat ground (``corner_rates``) drops only factors
+    that are exactly 0 or 1: on every visited state of a Housner block it gives the rates,
+    forces and lever of the general elimination (``solve_rates``) to the bit."""
+    from rockslide.dynamics.reduced import corner_rates, lever_x, solve_rates, tangential_velocity
+
+    used = slipping = 0
+    rocking = [
+        ("housner-block", True, {}, rs.Sine(11.0, 1.2), 4.0),  # rocking in stick
+        ("housner-block", True, {"mu": 0.6, "mu0": 0.6}, rs.Sine(10.0, 1.5), 4.0),  # and in slip
+    ]
+    for case in rocking:
+        model, run, rows = visited_states(*case)
+        P, S = run.P, run.S
+        for row in rows:
+            t, y = row[0], row[1 : 1 + NY].copy()
+            cs = row[kn.COL_CS : kn.COL_CS + NSITE].astype(np.int64)
+            sig = row[kn.COL_SIG : kn.COL_SIG + NSITE].copy()
+            feat = row[kn.COL_FEAT : kn.COL_FEAT + NSITE].astype(np.int64)
+            aX, aY = exc_eval(t, run.ekind, run.epar, run.etab)
+            wk1, wk2 = new_work(), new_work()
+            yd1, lam1 = np.zeros(NY), np.empty((NSITE, 2))
+            yd2, lam2 = np.zeros(NY), np.empty((NSITE, 2))
+            if not corner_rates(cs, sig, feat, y, aX, aY, P, S, yd1, lam1, wk1):
+                continue
+            solve_rates(cs, sig, feat, y, aX, aY, P, S, yd2, lam2, wk2)
+            k = int(np.flatnonzero(cs != OPEN)[0])
+            assert np.array_equal(yd1[NQ : 2 * NQ], yd2[NQ : 2 * NQ]), (t, yd1 - yd2)
+            assert np.array_equal(lam1, lam2)
+            assert lever_x(wk1, k) == lever_x(wk2, k)
+            assert tangential_velocity(wk1, k, y) == tangential_velocity(wk2, k, y)
+            used += 1
+            slipping += int(cs[k] == 2)
+    assert used > 500 and slipping > 40, (used, slipping)

@@ -44,9 +44,26 @@ from collections import namedtuple
 import numpy as np
 
 from .._jit import njit
-from ..contact.geometry import n_params
+from ..contact.geometry import LINE, POINT, n_params, turn
 from ..contact.jacobians import J_G, J_Q, J_S, J_WIDTH, constraint_rows, n_rows
-from .state import NQ, NSITE, OPEN, P_G, P_I, P_M, P_MU, ROCK_SLIP, SLIP, STICK, holds_pull, mode_of, s_index
+from .state import (
+    IDF,
+    ISLIP,
+    NQ,
+    NSITE,
+    OPEN,
+    P_G,
+    P_I,
+    P_M,
+    P_MU,
+    ROCK_SLIP,
+    ROCK_STICK,
+    SLIP,
+    STICK,
+    holds_pull,
+    mode_of,
+    s_index,
+)  # fmt: skip
 
 #: work arrays: ``J`` the constraint terms of each site (see
 #: :func:`~rockslide.contact.jacobians.constraint_rows`), ``row`` per site the
@@ -280,3 +297,125 @@ def solve_rates(cs, sig, feat, y, aX, aY, P, S, ydot, lam, wk):
         if cs[k] == OPEN:
             continue  # its rates stay as the caller zeroed them
         _sdd(S[k, feat[k]], k, ydot[NQ], ydot[NQ + 1], ydot[NQ + 2], wk.J, ydot)
+
+
+@njit(cache=True, inline="always", _nrt=False)
+def _corner_solve(k, sig_k, sn_k, site, y, aX, aY, P, wk, ydot, lam):
+    """:func:`_reduced_solve` and :func:`_sdd` of a body rocking on one closed site, a body point on a
+    base line; returns ``False`` where the general solve must decide (no normal direction).
+
+    The general formulas with the factors that are exactly 0 or 1 for this
+    pair left out and every other product in the same order: the same
+    values to the bit, at a third of the work (the usual pivot of a block).
+    """
+    M = P[P_M]
+    mi0 = 1.0 / M
+    mi2 = 1.0 / P[P_I]
+    F0 = -M * aX
+    F1 = -M * (P[P_G] + aY)
+    i0 = s_index(k)
+    th = y[2]
+    thd = y[NQ + 2]
+    c = math.cos(th)
+    sn = math.sin(th)
+    Aux, Auy = turn(c, sn, site[1], site[2])
+    tx = site[10]
+    ty = site[11]
+    nx = -ty
+    ny = tx
+    # the rows of constraint_rows that the callers read: the lever (lever_x) and the rolling row
+    wk.J[k, 1, J_Q + 2] = Aux
+    B0, B1 = ny, -nx
+    B2 = -B0 * Auy + B1 * Aux
+    row = wk.row
+    row[k, R_B] = B0
+    row[k, R_B + 1] = B1
+    row[k, R_B + 2] = B2
+    G0 = -(-thd * thd * Aux)
+    G1 = -(-thd * thd * Auy)
+    # null vector of Cs^T = -(tx, ty): the normal, scaled to n . N = 1
+    N0 = -ty
+    N1 = tx
+    nn = nx * N0 + ny * N1
+    if nn == 0.0:
+        return False
+    N0 /= nn
+    N1 /= nn
+    a2 = N0 * -Auy + N1 * Aux
+    r = N0 * G0 + N1 * G1
+    if sig_k == 0.0:
+        # stick: the unknowns lam_n (row and column a) and lam_t (row and column B)
+        groll = -((B0 * (-thd * Aux) + B1 * (-thd * Auy)) * thd)
+        W00 = mi0 * (N0 * N0 + N1 * N1) + mi2 * a2 * a2
+        W01 = mi0 * (N0 * B0 + N1 * B1) + mi2 * a2 * B2
+        W10 = mi0 * (B0 * N0 + B1 * N1) + mi2 * B2 * a2
+        W11 = mi0 * (B0 * B0 + B1 * B1) + mi2 * B2 * B2
+        b0 = r - mi0 * (N0 * F0 + N1 * F1)
+        b1 = groll - mi0 * (B0 * F0 + B1 * F1)
+        det = W00 * W11 - W01 * W10
+        x0 = (W11 * b0 - W01 * b1) / det
+        x1 = (W00 * b1 - W10 * b0) / det
+        qdd0 = mi0 * (F0 + N0 * x0 + B0 * x1)
+        qdd1 = mi0 * (F1 + N1 * x0 + B1 * x1)
+        qdd2 = mi2 * (a2 * x0 + B2 * x1)
+        lam_t = x1
+    else:
+        # slip: friction -mu sig sn lam_n along t in the column of lam_n
+        fslip = P[P_MU] * sig_k * sn_k
+        c0 = N0 - fslip * B0
+        c1 = N1 - fslip * B1
+        c2 = a2 - fslip * B2
+        W00 = mi0 * (N0 * c0 + N1 * c1) + mi2 * a2 * c2
+        x0 = (r - mi0 * (N0 * F0 + N1 * F1)) / W00
+        qdd0 = mi0 * (F0 + c0 * x0)
+        qdd1 = mi0 * (F1 + c1 * x0)
+        qdd2 = mi2 * (c2 * x0)
+        lam_t = -P[P_MU] * sig_k * sn_k * x0
+    ydot[NQ] = qdd0
+    ydot[NQ + 1] = qdd1
+    ydot[NQ + 2] = qdd2
+    for j in range(NSITE):
+        lam[j, 0] = 0.0
+        lam[j, 1] = 0.0
+    lam[k, 0] = x0
+    lam[k, 1] = lam_t
+    # s2'' from Cs s'' = gamma - Cq q'' (the least-squares form of _sdd)
+    v0 = G0 - qdd0 - -Auy * qdd2
+    v1 = G1 - qdd1 - Aux * qdd2
+    ydot[i0] = 0.0
+    ydot[NQ + i0] = 0.0
+    ydot[NQ + i0 + 1] = (-tx * v0 + -ty * v1) / (-tx * -tx + -ty * -ty)
+    return True
+
+
+@njit(cache=True, inline="always", _nrt=False)
+def corner_rates(cs, sig, feat, y, aX, aY, P, S, ydot, lam, wk):
+    """The rates of a body rocking on a body point against a base line, in closed form.
+
+    Returns ``False`` (nothing written) for any other state or pair, or a
+    pulled bilateral pivot in slip (the general :func:`solve_rates` decides those).
+    Fills what :func:`solve_rates` and the dissipation and slip rates of
+    :func:`~rockslide.dynamics.rates.accelerations` fill.
+    """
+    mode, k = mode_of(cs)
+    if mode != ROCK_STICK and mode != ROCK_SLIP:
+        return False
+    site = S[k, feat[k]]
+    if int(site[0]) != POINT or int(site[7]) != LINE:
+        return False
+    sig_k = sig[k] if mode == ROCK_SLIP else 0.0
+    if not _corner_solve(k, sig_k, 1.0, site, y, aX, aY, P, wk, ydot, lam):
+        return False
+    if mode == ROCK_SLIP and lam[k, 0] < 0.0 and holds_pull(P, cs, feat, k):
+        return False
+    o = s_index(1 - k)
+    ydot[o] = 0.0
+    ydot[o + 1] = 0.0
+    if mode == ROCK_SLIP:
+        vt = wk.row[k, R_B] * y[NQ] + wk.row[k, R_B + 1] * y[NQ + 1] + wk.row[k, R_B + 2] * y[NQ + 2]
+        ydot[IDF] = 0.0 - lam[k, 1] * vt
+        ydot[ISLIP] = (0.0 + sig[k] * vt) / 1
+    else:
+        ydot[IDF] = 0.0
+        ydot[ISLIP] = 0.0
+    return True
