@@ -66,13 +66,13 @@ from .state import (
 )  # fmt: skip
 
 #: work arrays: ``J`` the constraint terms of each site (see
-#: :func:`~rockslide.contact.jacobians.constraint_rows`), ``row`` per site the
-#: row ``a`` (3), column ``c`` (3), ``B`` (3), ``r`` and ``gamma_roll``, then
-#: the reduced system's rows ``h``, columns ``c`` and right-hand side ``r``
+#: :func:`~rockslide.contact.jacobians.constraint_rows`), ``row`` per site its
+#: rolling row ``B`` (3), then scratch of at most two rows ``h`` and columns
+#: ``c`` and their right-hand side ``r`` (the projection's)
 Work = namedtuple("Work", ["J", "row", "h", "c", "r"])
 # columns of Work.row
-R_A, R_C, R_B, R_R, R_ROLL = 0, 3, 6, 9, 10
-R_WIDTH = 11
+R_B = 0
+R_WIDTH = 3
 
 
 @njit(cache=True)
@@ -83,14 +83,17 @@ def new_work():
 
 @njit(cache=True, inline="always", _nrt=False)
 def _site_rows(site, y, k, fslip, J, row):
-    """Rows of closed site k in ``row[k]``; returns ``False`` if it has no normal direction.
+    """Rows of closed site k: ``(ok, a, c, B, r, gamma_roll)`` with ``a``, ``c``, ``B`` as 3-tuples.
 
-    ``fslip``: ``mu sig sn`` at a sliding site, 0 at a sticking one.
+    ``ok`` is ``False`` if the site has no normal direction.  ``fslip``:
+    ``mu sig sn`` at a sliding site, 0 at a sticking one.  The rolling row
+    ``B`` is also kept in ``row[k]`` (read by :func:`tangential_velocity`).
     """
     i0 = s_index(k)
     nx, ny, B0, B1, B2, groll = constraint_rows(site, y, i0, J, k)
     nr = n_rows(site)
     ns = n_params(site)
+    z3 = (0.0, 0.0, 0.0)
     # null vector of Cs^T
     if nr == 3 and ns == 2:
         N0 = J[k, 1, J_S] * J[k, 2, J_S + 1] - J[k, 2, J_S] * J[k, 1, J_S + 1]
@@ -101,30 +104,27 @@ def _site_rows(site, y, k, fslip, J, row):
         N1 = -J[k, 0, J_S]
         N2 = 0.0
     else:
-        return False
+        return False, z3, z3, z3, 0.0, 0.0
     nn = nx * N0 + ny * N1
     if nn == 0.0:
-        return False
+        return False, z3, z3, z3, 0.0, 0.0
     N0 /= nn
     N1 /= nn
     N2 /= nn
-    if nr == 2:
-        N2 = 0.0
-    for j in range(3):
-        a = N0 * J[k, 0, J_Q + j] + N1 * J[k, 1, J_Q + j]
-        if nr == 3:
-            a += N2 * J[k, 2, J_Q + j]
-        row[k, R_A + j] = a
-    B = (B0, B1, B2)
-    for j in range(3):
-        row[k, R_C + j] = row[k, R_A + j] - fslip * B[j]
-        row[k, R_B + j] = B[j]
+    a0 = N0 * J[k, 0, J_Q] + N1 * J[k, 1, J_Q]
+    a1 = N0 * J[k, 0, J_Q + 1] + N1 * J[k, 1, J_Q + 1]
+    a2 = N0 * J[k, 0, J_Q + 2] + N1 * J[k, 1, J_Q + 2]
     r = N0 * J[k, 0, J_G] + N1 * J[k, 1, J_G]
     if nr == 3:
+        a0 += N2 * J[k, 2, J_Q]
+        a1 += N2 * J[k, 2, J_Q + 1]
+        a2 += N2 * J[k, 2, J_Q + 2]
         r += N2 * J[k, 2, J_G]
-    row[k, R_R] = r
-    row[k, R_ROLL] = groll
-    return True
+    row[k, R_B] = B0
+    row[k, R_B + 1] = B1
+    row[k, R_B + 2] = B2
+    c = (a0 - fslip * B0, a1 - fslip * B1, a2 - fslip * B2)
+    return True, (a0, a1, a2), c, (B0, B1, B2), r, groll
 
 
 @njit(cache=True, inline="always", _nrt=False)
@@ -160,81 +160,77 @@ def _sdd(site, k, qdd0, qdd1, qdd2, J, ydot):
 
 @njit(cache=True, inline="always", _nrt=False)
 def _reduced_solve(cs, sig, sn, feat, y, aX, aY, P, S, lam, wk, ydot):
-    """Steps 1-3 of the module docstring for the closed sites; fills ``q''`` in ``ydot`` and ``lam``."""
+    """Steps 1-3 of the module docstring for the closed sites; fills ``q''`` in ``ydot`` and ``lam``.
+
+    The unknowns (at most two): ``lam_n`` of the first closed site with its
+    row ``a`` and column ``c``, then ``lam_t`` of that site if it sticks (row
+    and column ``B``) or ``lam_n`` of the second closed site.  Rows and
+    columns stay in registers (tuples), not in arrays.
+    """
     M = P[P_M]
     mi0 = 1.0 / M
     mi2 = 1.0 / P[P_I]
     F0 = -M * aX
     F1 = -M * (P[P_G] + aY)
-    row = wk.row
-    # unknowns: (site, kind) with kind 0 = lam_n (row a, column c), 1 = lam_t (row and column B)
-    usite = (-1, -1)
-    ukind = (0, 0)
-    m = 0
+    k0 = -1
+    k1 = -1
     for k in range(NSITE):
-        if cs[k] == OPEN:
-            continue
-        fslip = P[P_MU] * sig[k] * sn[k] if cs[k] == SLIP else 0.0
-        if not _site_rows(S[k, feat[k]], y, k, fslip, wk.J, row):
-            return False
-        if m == 0:
-            usite = (k, usite[1])
-            ukind = (0, ukind[1])
-        else:
-            usite = (usite[0], k)
-            ukind = (ukind[0], 0)
-        m += 1
-        if cs[k] == STICK:
-            usite = (usite[0], k)
-            ukind = (ukind[0], 1)
-            m += 1
-    if m == 0:
+        if cs[k] != OPEN:
+            if k0 < 0:
+                k0 = k
+            else:
+                k1 = k
+    if k0 < 0:
         return False  # no closed site: nothing to solve (free flight is not a solve)
-    # rows h, columns c and right-hand sides r of the (at most 2) unknowns
-    h, c, rr = wk.h, wk.c, wk.r
-    for i in range(m):
-        k = usite[i]
-        if ukind[i] == 0:
-            for j in range(3):
-                h[i, j] = row[k, R_A + j]
-                c[j, i] = row[k, R_C + j]
-            rr[i] = row[k, R_R]
-        else:
-            for j in range(3):
-                h[i, j] = row[k, R_B + j]
-                c[j, i] = row[k, R_B + j]
-            rr[i] = row[k, R_ROLL]
-    # W x = r - h Minv F
-    if m == 1:
-        W00 = mi0 * (h[0, 0] * c[0, 0] + h[0, 1] * c[1, 0]) + mi2 * h[0, 2] * c[2, 0]
-        x0 = (rr[0] - mi0 * (h[0, 0] * F0 + h[0, 1] * F1)) / W00
-        x1 = 0.0
+    f0 = P[P_MU] * sig[k0] * sn[k0] if cs[k0] == SLIP else 0.0
+    ok, h0, c0, B, r0, groll = _site_rows(S[k0, feat[k0]], y, k0, f0, wk.J, wk.row)
+    if not ok:
+        return False
+    two = True
+    if k1 >= 0:
+        f1 = P[P_MU] * sig[k1] * sn[k1] if cs[k1] == SLIP else 0.0
+        ok, h1, c1, _, r1, _ = _site_rows(S[k1, feat[k1]], y, k1, f1, wk.J, wk.row)
+        if not ok:
+            return False
+    elif cs[k0] == STICK:
+        h1 = B
+        c1 = B
+        r1 = groll
     else:
-        W00 = mi0 * (h[0, 0] * c[0, 0] + h[0, 1] * c[1, 0]) + mi2 * h[0, 2] * c[2, 0]
-        W01 = mi0 * (h[0, 0] * c[0, 1] + h[0, 1] * c[1, 1]) + mi2 * h[0, 2] * c[2, 1]
-        W10 = mi0 * (h[1, 0] * c[0, 0] + h[1, 1] * c[1, 0]) + mi2 * h[1, 2] * c[2, 0]
-        W11 = mi0 * (h[1, 0] * c[0, 1] + h[1, 1] * c[1, 1]) + mi2 * h[1, 2] * c[2, 1]
-        b0 = rr[0] - mi0 * (h[0, 0] * F0 + h[0, 1] * F1)
-        b1 = rr[1] - mi0 * (h[1, 0] * F0 + h[1, 1] * F1)
+        two = False
+        h1 = c1 = (0.0, 0.0, 0.0)
+        r1 = 0.0
+    # W x = r - h Minv F
+    W00 = mi0 * (h0[0] * c0[0] + h0[1] * c0[1]) + mi2 * h0[2] * c0[2]
+    if not two:
+        x0 = (r0 - mi0 * (h0[0] * F0 + h0[1] * F1)) / W00
+        x1 = 0.0
+        qdd0 = mi0 * (F0 + c0[0] * x0)
+        qdd1 = mi0 * (F1 + c0[1] * x0)
+        qdd2 = mi2 * (c0[2] * x0)
+    else:
+        W01 = mi0 * (h0[0] * c1[0] + h0[1] * c1[1]) + mi2 * h0[2] * c1[2]
+        W10 = mi0 * (h1[0] * c0[0] + h1[1] * c0[1]) + mi2 * h1[2] * c0[2]
+        W11 = mi0 * (h1[0] * c1[0] + h1[1] * c1[1]) + mi2 * h1[2] * c1[2]
+        b0 = r0 - mi0 * (h0[0] * F0 + h0[1] * F1)
+        b1 = r1 - mi0 * (h1[0] * F0 + h1[1] * F1)
         det = W00 * W11 - W01 * W10
         x0 = (W11 * b0 - W01 * b1) / det
         x1 = (W00 * b1 - W10 * b0) / det
-    qdd0 = mi0 * (F0 + c[0, 0] * x0 + c[0, 1] * x1) if m == 2 else mi0 * (F0 + c[0, 0] * x0)
-    qdd1 = mi0 * (F1 + c[1, 0] * x0 + c[1, 1] * x1) if m == 2 else mi0 * (F1 + c[1, 0] * x0)
-    qdd2 = mi2 * (c[2, 0] * x0 + c[2, 1] * x1) if m == 2 else mi2 * (c[2, 0] * x0)
+        qdd0 = mi0 * (F0 + c0[0] * x0 + c1[0] * x1)
+        qdd1 = mi0 * (F1 + c0[1] * x0 + c1[1] * x1)
+        qdd2 = mi2 * (c0[2] * x0 + c1[2] * x1)
     ydot[NQ] = qdd0
     ydot[NQ + 1] = qdd1
     ydot[NQ + 2] = qdd2
     for k in range(NSITE):
         lam[k, 0] = 0.0
         lam[k, 1] = 0.0
-    for i in range(m):
-        k = usite[i]
-        x = x0 if i == 0 else x1
-        if ukind[i] == 0:
-            lam[k, 0] = x
-        else:
-            lam[k, 1] = x
+    lam[k0, 0] = x0
+    if k1 >= 0:
+        lam[k1, 0] = x1
+    elif two:
+        lam[k0, 1] = x1
     for k in range(NSITE):
         if cs[k] == SLIP:
             lam[k, 1] = -P[P_MU] * sig[k] * sn[k] * lam[k, 0]
