@@ -113,17 +113,25 @@ def _normal(site, y, k):
     return nx, ny
 
 
-def test_corner_closed_form_equals_the_general_elimination_to_the_bit():
-    """The closed form of a corner rocking on flat ground (``corner_rates``) drops only factors
-    that are exactly 0 or 1: on every visited state of a Housner block it gives the rates,
-    forces and lever of the general elimination (``solve_rates``) to the bit."""
-    from rockslide.dynamics.reduced import corner_rates, lever_x, solve_rates, tangential_velocity
+@pytest.mark.parametrize("pair", ["corner on a line", "line on an arc"])
+def test_pivot_closed_forms_equal_the_general_elimination_to_the_bit(pair):
+    """The closed forms of a rocking body (``pivot_rates``) drop only factors that are exactly
+    0 or 1: on every visited state of a Housner block (corners on flat ground) and of the
+    paper's body (its face on rounded supports) they give the rates, forces, lever and slip
+    velocity of the general elimination (``solve_rates``) to the bit."""
+    from rockslide.dynamics.reduced import lever_x, pivot_rates, solve_rates, tangential_velocity
 
     used = slipping = 0
-    rocking = [
-        ("housner-block", True, {}, rs.Sine(11.0, 1.2), 4.0),  # rocking in stick
-        ("housner-block", True, {"mu": 0.6, "mu0": 0.6}, rs.Sine(10.0, 1.5), 4.0),  # and in slip
-    ]
+    rocking = {
+        "corner on a line": [
+            ("housner-block", True, {}, rs.Sine(11.0, 1.2), 4.0),  # rocking in stick
+            ("housner-block", True, {"mu": 0.6, "mu0": 0.6}, rs.Sine(10.0, 1.5), 4.0),  # and in slip
+        ],
+        "line on an arc": [
+            ("nozaki2009", True, {}, rs.Sine(11.0, 1.2), 4.0),  # stick and slip
+            ("nozaki2009", False, {}, rs.Sine(11.0, 1.2), 2.7),
+        ],
+    }[pair]
     for case in rocking:
         model, run, rows = visited_states(*case)
         P, S = run.P, run.S
@@ -136,7 +144,7 @@ def test_corner_closed_form_equals_the_general_elimination_to_the_bit():
             wk1, wk2 = new_work(), new_work()
             yd1, lam1 = np.zeros(NY), np.empty((NSITE, 2))
             yd2, lam2 = np.zeros(NY), np.empty((NSITE, 2))
-            if not corner_rates(cs, sig, feat, y, aX, aY, P, S, yd1, lam1, wk1):
+            if not pivot_rates(cs, sig, feat, y, aX, aY, P, S, yd1, lam1, wk1):
                 continue
             solve_rates(cs, sig, feat, y, aX, aY, P, S, yd2, lam2, wk2)
             k = int(np.flatnonzero(cs != OPEN)[0])

@@ -13,7 +13,7 @@ import numpy as np
 from .._jit import njit
 from ..contact.geometry import n_params
 from .augmented import L_NS, L_S, NMAX, contact_solve, slip_velocity
-from .reduced import corner_rates, solve_rates, tangential_velocity
+from .reduced import pivot_rates, solve_rates, tangential_velocity
 from .state import FLIGHT, IDF, IDI, ISLIP, IW, NQ, NSITE, NY, OPEN, P_G, P_M, SEATED, SLIP, mode_of, s_index
 
 
@@ -117,7 +117,7 @@ def accelerations(cs, sig, feat, y, aX, aY, P, S, ydot, lam, wk):
     integrals: the power of the d'Alembert force, the friction dissipation
     ``-sum f_T,k v_t,k`` and the slip speed (the mean over the sliding sites).
     """
-    if _start(cs, y, aX, aY, P, ydot, lam) and not corner_rates(cs, sig, feat, y, aX, aY, P, S, ydot, lam, wk):
+    if _start(cs, y, aX, aY, P, ydot, lam) and not pivot_rates(cs, sig, feat, y, aX, aY, P, S, ydot, lam, wk):
         solve_rates(cs, sig, feat, y, aX, aY, P, S, ydot, lam, wk)
         vt0 = tangential_velocity(wk, 0, y) if cs[0] == SLIP else 0.0
         vt1 = tangential_velocity(wk, 1, y) if cs[1] == SLIP else 0.0

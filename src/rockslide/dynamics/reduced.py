@@ -44,7 +44,7 @@ from collections import namedtuple
 import numpy as np
 
 from .._jit import njit
-from ..contact.geometry import LINE, POINT, n_params, turn
+from ..contact.geometry import ARC, LINE, POINT, n_params, turn
 from ..contact.jacobians import J_G, J_Q, J_S, J_WIDTH, constraint_rows, n_rows
 from .state import (
     IDF,
@@ -296,73 +296,38 @@ def solve_rates(cs, sig, feat, y, aX, aY, P, S, ydot, lam, wk):
 
 
 @njit(cache=True, inline="always", _nrt=False)
-def _corner_solve(k, sig_k, sn_k, site, y, aX, aY, P, wk, ydot, lam):
-    """:func:`_reduced_solve` and :func:`_sdd` of a body rocking on one closed site, a body point on a
-    base line; returns ``False`` where the general solve must decide (no normal direction).
-
-    The general formulas with the factors that are exactly 0 or 1 for this
-    pair left out and every other product in the same order: the same
-    values to the bit, at a third of the work (the usual pivot of a block).
-    """
+def _pivot_solve(k, sig_k, sn_k, a0, a1, a2, B0, B1, B2, r, groll, aX, aY, P, ydot, lam):
+    """Step 3 of the module docstring for one closed site with its row ``a``, rolling row ``B``
+    and right-hand sides ``r``, ``gamma_roll``: ``q''`` into ``ydot``, the forces into ``lam``;
+    returns ``q''``.  ``sig_k = 0``: the site sticks."""
     M = P[P_M]
     mi0 = 1.0 / M
     mi2 = 1.0 / P[P_I]
     F0 = -M * aX
     F1 = -M * (P[P_G] + aY)
-    i0 = s_index(k)
-    th = y[2]
-    thd = y[NQ + 2]
-    c = math.cos(th)
-    sn = math.sin(th)
-    Aux, Auy = turn(c, sn, site[1], site[2])
-    tx = site[10]
-    ty = site[11]
-    nx = -ty
-    ny = tx
-    # the rows of constraint_rows that the callers read: the lever (lever_x) and the rolling row
-    wk.J[k, 1, J_Q + 2] = Aux
-    B0, B1 = ny, -nx
-    B2 = -B0 * Auy + B1 * Aux
-    row = wk.row
-    row[k, R_B] = B0
-    row[k, R_B + 1] = B1
-    row[k, R_B + 2] = B2
-    G0 = -(-thd * thd * Aux)
-    G1 = -(-thd * thd * Auy)
-    # null vector of Cs^T = -(tx, ty): the normal, scaled to n . N = 1
-    N0 = -ty
-    N1 = tx
-    nn = nx * N0 + ny * N1
-    if nn == 0.0:
-        return False
-    N0 /= nn
-    N1 /= nn
-    a2 = N0 * -Auy + N1 * Aux
-    r = N0 * G0 + N1 * G1
     if sig_k == 0.0:
         # stick: the unknowns lam_n (row and column a) and lam_t (row and column B)
-        groll = -((B0 * (-thd * Aux) + B1 * (-thd * Auy)) * thd)
-        W00 = mi0 * (N0 * N0 + N1 * N1) + mi2 * a2 * a2
-        W01 = mi0 * (N0 * B0 + N1 * B1) + mi2 * a2 * B2
-        W10 = mi0 * (B0 * N0 + B1 * N1) + mi2 * B2 * a2
+        W00 = mi0 * (a0 * a0 + a1 * a1) + mi2 * a2 * a2
+        W01 = mi0 * (a0 * B0 + a1 * B1) + mi2 * a2 * B2
+        W10 = mi0 * (B0 * a0 + B1 * a1) + mi2 * B2 * a2
         W11 = mi0 * (B0 * B0 + B1 * B1) + mi2 * B2 * B2
-        b0 = r - mi0 * (N0 * F0 + N1 * F1)
+        b0 = r - mi0 * (a0 * F0 + a1 * F1)
         b1 = groll - mi0 * (B0 * F0 + B1 * F1)
         det = W00 * W11 - W01 * W10
         x0 = (W11 * b0 - W01 * b1) / det
         x1 = (W00 * b1 - W10 * b0) / det
-        qdd0 = mi0 * (F0 + N0 * x0 + B0 * x1)
-        qdd1 = mi0 * (F1 + N1 * x0 + B1 * x1)
+        qdd0 = mi0 * (F0 + a0 * x0 + B0 * x1)
+        qdd1 = mi0 * (F1 + a1 * x0 + B1 * x1)
         qdd2 = mi2 * (a2 * x0 + B2 * x1)
         lam_t = x1
     else:
         # slip: friction -mu sig sn lam_n along t in the column of lam_n
         fslip = P[P_MU] * sig_k * sn_k
-        c0 = N0 - fslip * B0
-        c1 = N1 - fslip * B1
+        c0 = a0 - fslip * B0
+        c1 = a1 - fslip * B1
         c2 = a2 - fslip * B2
-        W00 = mi0 * (N0 * c0 + N1 * c1) + mi2 * a2 * c2
-        x0 = (r - mi0 * (N0 * F0 + N1 * F1)) / W00
+        W00 = mi0 * (a0 * c0 + a1 * c1) + mi2 * a2 * c2
+        x0 = (r - mi0 * (a0 * F0 + a1 * F1)) / W00
         qdd0 = mi0 * (F0 + c0 * x0)
         qdd1 = mi0 * (F1 + c1 * x0)
         qdd2 = mi2 * (c2 * x0)
@@ -375,6 +340,45 @@ def _corner_solve(k, sig_k, sn_k, site, y, aX, aY, P, wk, ydot, lam):
         lam[j, 1] = 0.0
     lam[k, 0] = x0
     lam[k, 1] = lam_t
+    return qdd0, qdd1, qdd2
+
+
+@njit(cache=True, inline="always", _nrt=False)
+def _keep_rows(k, Aux, B0, B1, B2, wk):
+    """What the callers read of a solve: the lever (:func:`lever_x`) and the rolling row (:func:`tangential_velocity`)."""
+    wk.J[k, 1, J_Q + 2] = Aux
+    wk.row[k, R_B] = B0
+    wk.row[k, R_B + 1] = B1
+    wk.row[k, R_B + 2] = B2
+
+
+@njit(cache=True, inline="always", _nrt=False)
+def _point_on_line(k, sig_k, sn_k, site, y, aX, aY, P, wk, ydot, lam):
+    """A body point on a base line (a corner on flat ground): False without a normal direction."""
+    i0 = s_index(k)
+    thd = y[NQ + 2]
+    Aux, Auy = turn(math.cos(y[2]), math.sin(y[2]), site[1], site[2])
+    tx = site[10]
+    ty = site[11]
+    nx = -ty
+    ny = tx
+    B0, B1 = ny, -nx
+    B2 = -B0 * Auy + B1 * Aux
+    _keep_rows(k, Aux, B0, B1, B2, wk)
+    G0 = -(-thd * thd * Aux)
+    G1 = -(-thd * thd * Auy)
+    # null vector of Cs^T = -(tx, ty): the normal, scaled to n . N = 1
+    N0 = -ty
+    N1 = tx
+    nn = nx * N0 + ny * N1
+    if nn == 0.0:
+        return False
+    N0 /= nn
+    N1 /= nn
+    groll = -((B0 * (-thd * Aux) + B1 * (-thd * Auy)) * thd)
+    qdd0, qdd1, qdd2 = _pivot_solve(
+        k, sig_k, sn_k, N0, N1, N0 * -Auy + N1 * Aux, B0, B1, B2, N0 * G0 + N1 * G1, groll, aX, aY, P, ydot, lam
+    )
     # s2'' from Cs s'' = gamma - Cq q'' (the least-squares form of _sdd)
     v0 = G0 - qdd0 - -Auy * qdd2
     v1 = G1 - qdd1 - Aux * qdd2
@@ -385,22 +389,93 @@ def _corner_solve(k, sig_k, sn_k, site, y, aX, aY, P, wk, ydot, lam):
 
 
 @njit(cache=True, inline="always", _nrt=False)
-def corner_rates(cs, sig, feat, y, aX, aY, P, S, ydot, lam, wk):
-    """The rates of a body rocking on a body point against a base line, in closed form.
+def _line_on_arc(k, sig_k, sn_k, site, y, aX, aY, P, wk, ydot, lam):
+    """A body line rolling on a base arc (a face on a rounded support): False without a normal direction."""
+    i0 = s_index(k)
+    thd = y[NQ + 2]
+    s1 = y[i0]
+    s1d = y[NQ + i0]
+    s2d = y[NQ + i0 + 1]
+    c = math.cos(y[2])
+    sn = math.sin(y[2])
+    Aux, Auy = turn(c, sn, site[1] + s1 * site[3], site[2] + s1 * site[4])
+    Adux, Aduy = turn(c, sn, site[3], site[4])  # also A t, the face's tangent
+    R = site[10]
+    nx = math.cos(y[i0 + 1])
+    ny = math.sin(y[i0 + 1])
+    dvx = -R * ny
+    dvy = R * nx
+    ddvx = -R * nx
+    ddvy = -R * ny
+    dnx, dny = -ny, nx
+    ddnx, ddny = -nx, -ny
+    TJx, TJy = -Aduy, Adux
+    Q22 = TJx * nx + TJy * ny
+    S21 = Adux * dnx + Aduy * dny
+    G0 = -(-thd * thd * Aux + 2.0 * thd * s1d * (-Aduy) - s2d * s2d * ddvx)
+    G1 = -(-thd * thd * Auy + 2.0 * thd * s1d * Adux - s2d * s2d * ddvy)
+    G2 = -(-thd * thd * (Adux * nx + Aduy * ny) + 2.0 * thd * s2d * (TJx * dnx + TJy * dny) + s2d * s2d * (Adux * ddnx + Aduy * ddny))
+    B0, B1 = ny, -nx
+    B2 = -B0 * Auy + B1 * Aux
+    _keep_rows(k, Aux, B0, B1, B2, wk)
+    wx = -thd * Aux - s1d * Aduy
+    wy = -thd * Auy + s1d * Adux
+    groll = -((dny * (y[NQ] - thd * Auy) + -dnx * (y[NQ + 1] + thd * Aux)) * s2d + (B0 * wx + B1 * wy) * thd)
+    # null vector of Cs^T (the tangency row has no s1 column: t' = 0 on a line)
+    N0 = Aduy * S21
+    N1 = -(Adux * S21)
+    N2 = Adux * -dvy - Aduy * -dvx
+    nn = nx * N0 + ny * N1
+    if nn == 0.0:
+        return False
+    N0 /= nn
+    N1 /= nn
+    N2 /= nn
+    a2 = N0 * -Auy + N1 * Aux + N2 * Q22
+    r = N0 * G0 + N1 * G1 + N2 * G2
+    qdd0, qdd1, qdd2 = _pivot_solve(k, sig_k, sn_k, N0, N1, a2, B0, B1, B2, r, groll, aX, aY, P, ydot, lam)
+    # s'' from Cs s'' = gamma - Cq q'' (the least-squares form of _sdd)
+    v0 = G0 - qdd0 - -Auy * qdd2
+    v1 = G1 - qdd1 - Aux * qdd2
+    v2 = G2 - Q22 * qdd2
+    a00 = Adux * Adux + Aduy * Aduy
+    a01 = Adux * -dvx + Aduy * -dvy
+    a11 = -dvx * -dvx + -dvy * -dvy + S21 * S21
+    b0 = Adux * v0 + Aduy * v1
+    b1 = -dvx * v0 + -dvy * v1 + S21 * v2
+    det = a00 * a11 - a01 * a01
+    ydot[NQ + i0] = (a11 * b0 - a01 * b1) / det
+    ydot[NQ + i0 + 1] = (a00 * b1 - a01 * b0) / det
+    return True
 
-    Returns ``False`` (nothing written) for any other state or pair, or a
-    pulled bilateral pivot in slip (the general :func:`solve_rates` decides those).
-    Fills what :func:`solve_rates` and the dissipation and slip rates of
-    :func:`~rockslide.dynamics.rates.accelerations` fill.
+
+@njit(cache=True, inline="always", _nrt=False)
+def pivot_rates(cs, sig, feat, y, aX, aY, P, S, ydot, lam, wk):
+    """The rates of a body rocking on one site in closed form, for the usual pairs of profiles.
+
+    A body point on a base line (a corner on flat ground) and a body line on
+    a base arc (a face on a rounded support): the general elimination with
+    the factors that are exactly 0 or 1 for the pair left out and every
+    other product in the same order, so the same values to the bit at about
+    two thirds of the work.  Returns ``False`` for any other state or pair,
+    or a pulled bilateral pivot in slip (the general :func:`solve_rates`
+    decides those).  Fills what :func:`solve_rates` and the dissipation and
+    slip rates of :func:`~rockslide.dynamics.rates.accelerations` fill.
     """
     mode, k = mode_of(cs)
     if mode != ROCK_STICK and mode != ROCK_SLIP:
         return False
     site = S[k, feat[k]]
-    if int(site[0]) != POINT or int(site[7]) != LINE:
-        return False
+    bk = int(site[0])
+    rk = int(site[7])
     sig_k = sig[k] if mode == ROCK_SLIP else 0.0
-    if not _corner_solve(k, sig_k, 1.0, site, y, aX, aY, P, wk, ydot, lam):
+    if bk == POINT and rk == LINE:
+        if not _point_on_line(k, sig_k, 1.0, site, y, aX, aY, P, wk, ydot, lam):
+            return False
+    elif bk == LINE and rk == ARC:
+        if not _line_on_arc(k, sig_k, 1.0, site, y, aX, aY, P, wk, ydot, lam):
+            return False
+    else:
         return False
     if mode == ROCK_SLIP and lam[k, 0] < 0.0 and holds_pull(P, cs, feat, k):
         return False
