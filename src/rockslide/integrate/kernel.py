@@ -478,11 +478,17 @@ def dense_weights(Pd, theta, w):
 
 @njit(cache=True, _nrt=False)
 def dense_at(y0, K, w, h, out):
-    """:func:`dense_eval` with the weights ``w`` of its ``theta`` made beforehand (:func:`dense_weights`): the same sums."""
+    """:func:`dense_eval` of the positions and rates with the weights ``w`` of its ``theta`` made
+    beforehand (:func:`dense_weights`): the same sums.  The running integrals keep ``y0``'s
+    values (an event sample reads the positions and rates alone)."""
     for m in range(NY):
         out[m] = y0[m]
     for i in range(w.shape[0]):
-        _add_stage(out, K, i, h, w[i])
+        wi = w[i]
+        if wi != 0.0:
+            hw = h * wi
+            for m in range(2 * NQ):
+                out[m] += hw * K[i, m]
 
 
 @njit(cache=True, _nrt=False)
