@@ -127,8 +127,9 @@ def test_the_tilt_alone_is_the_dense_outputs_tilt_to_the_bit():
 
 
 def test_the_samples_weights_made_once_give_the_dense_output_to_the_bit():
-    # the interior event samples take their weights from the scratch (made once per loop call)
-    from rockslide.dynamics.state import NY
+    # the interior event samples take their weights from the scratch (made once per loop call);
+    # they read the positions and rates alone, and the running integrals keep the step's start
+    from rockslide.dynamics.state import NQ, NY
     from rockslide.integrate import kernel as kn
     from rockslide.integrate.solvers import Dop853, Dopri5
 
@@ -145,4 +146,5 @@ def test_the_samples_weights_made_once_give_the_dense_output_to_the_bit():
             for j in range(1, solver.n_sub + 1):
                 kn.dense_at(y0, K, sc.wsub[j - 1], h, out)
                 kn.dense_eval(y0, K, tab.Pd, h, j / (solver.n_sub + 1.0), ref)
-                assert np.array_equal(out, ref)
+                assert np.array_equal(out[: 2 * NQ], ref[: 2 * NQ])
+                assert np.array_equal(out[2 * NQ :], y0[2 * NQ :])
