@@ -387,9 +387,14 @@ def run_hybrid(y, con, P, S, frc, tab, ctl, rec, rec_step, st, lg, pr):
     """
     # the work arrays (of the steps, the event bracket and the switches) are made here,
     # not passed in, which keeps a call short; nothing the loop calls allocates
-    br = kn.new_bracket(tab, ctl.n_sub)
-    sc = kn.new_scratch(tab, ctl.n_sub)
-    ws = new_switch_work()
+    return _run_loop(y, con, P, S, frc, tab, ctl, rec, rec_step, st, lg, pr,
+                     kn.new_bracket(tab, ctl.n_sub), kn.new_scratch(tab, ctl.n_sub), new_switch_work())  # fmt: skip
+
+
+@njit(cache=True, _nrt=False)
+def _run_loop(y, con, P, S, frc, tab, ctl, rec, rec_step, st, lg, pr, br, sc, ws):
+    """:func:`run_hybrid` with its work arrays: the loop itself, which allocates nothing
+    (compiled without reference counting: its calls pass the bundles of arrays as they are)."""
     lp = pr.lp
     t = lp[LP_T]
     h = lp[LP_H]
