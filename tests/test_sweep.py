@@ -92,16 +92,16 @@ def test_local_processes_and_dask_give_identical_results(serial_map):
 def test_a_failed_run_is_recorded_and_the_sweep_goes_on(monkeypatch):
     row = run_point(("housner-block", True, {"b": -1.0}, 1.0, 5.0, 1.0, "adaptive", None, None, "grid"))
     assert row["status"] == "failed" and row["class"] == "failed" and "b" in row["message"]
-    import rockslide.integrate as integ
+    import rockslide.sweep.grid as grid
 
-    real = integ.simulate
+    real = grid.simulate
 
     def flaky(model, exc, *a, **k):
         if abs(exc.amplitude - 11.0) < 1e-9:
             raise RuntimeError("injected failure")
         return real(model, exc, *a, **k)
 
-    monkeypatch.setattr(integ, "simulate", flaky)
+    monkeypatch.setattr(grid, "simulate", flaky)
     spec = SweepSpec("nozaki2009", False, {}, (0.5,), axis(5.0, 14.0, 3.0, "amplitude"), tol=0.5)
     res = frequency_amplitude_map(spec, SerialExecutor())
     failed = [r for r in res.rows if r["class"] == "failed"]

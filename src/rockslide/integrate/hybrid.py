@@ -627,6 +627,17 @@ def _adaptive_for(breaks, duration) -> type[Dop853] | type[Dopri5]:
     return Dopri5 if len(breaks) > 1 and duration / len(breaks) < SAMPLED_SPACING else Dop853
 
 
+#: one default instance per solver class (solvers are frozen: runs may share one)
+_DEFAULT_SOLVERS: dict[type, ExplicitRK] = {}
+
+
+def _default_solver(cls: type[Dop853] | type[Dopri5]) -> ExplicitRK:
+    solver = _DEFAULT_SOLVERS.get(cls)
+    if solver is None:
+        solver = _DEFAULT_SOLVERS[cls] = cls()
+    return solver
+
+
 def _solver_from(method, rtol, dt, solver, breaks, duration) -> ExplicitRK:
     if solver is not None:
         if not isinstance(solver, ExplicitRK):
@@ -636,7 +647,7 @@ def _solver_from(method, rtol, dt, solver, breaks, duration) -> ExplicitRK:
         if dt is not None:
             raise ParameterError("dt", dt, "no fixed step with method='adaptive' (use rtol)")
         cls = _adaptive_for(breaks, duration)
-        return cls() if rtol is None else cls(rtol=check_positive("rtol", rtol))
+        return _default_solver(cls) if rtol is None else cls(rtol=check_positive("rtol", rtol))
     if method == "rk4":
         return RK4() if dt is None else RK4(dt=check_positive("dt", dt))
     raise ParameterError("method", method, "'adaptive' or 'rk4'")

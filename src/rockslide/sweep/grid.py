@@ -23,6 +23,9 @@ import numpy as np
 
 from .._version import __version__
 from ..errors import ParameterError, check_positive
+from ..excitation import Sine
+from ..integrate import simulate
+from ..integrate.result import SUMMARY_KEYS
 
 CLASSES = ("rest", "rocking", "overturned")
 
@@ -90,6 +93,13 @@ class SweepSpec:
                 self.rtol, self.dt, kind)  # fmt: skip
 
 
+def _overrides_key(overrides: dict) -> str:
+    """A sweep's model overrides as the key of :func:`_model_of` (JSON, sorted)."""
+    if not overrides:
+        return "{}"  # the usual case, without encoding
+    return json.dumps(overrides, sort_keys=True)
+
+
 @functools.lru_cache(maxsize=64)
 def _model_of(name: str, slide: bool, overrides: str):
     """The model of a sweep's runs and its columns in a row, made once per process (models are immutable)."""
@@ -106,15 +116,11 @@ def run_point(task: tuple) -> dict:
     Top-level and exception-safe so that any executor can ship it; a run
     that fails is returned with its message.
     """
-    from ..excitation import Sine
-    from ..integrate import simulate
-    from ..integrate.result import SUMMARY_KEYS
-
     name, slide, overrides, f, a, duration, method, rtol, dt, kind = task
     row = {"frequency": f, "amplitude": a, "kind": kind}
     t0 = time.perf_counter()
     try:
-        model, columns = _model_of(name, slide, json.dumps(overrides, sort_keys=True))
+        model, columns = _model_of(name, slide, _overrides_key(overrides))
         row.update(columns)
         res = simulate(model, Sine(a, f), duration, method=method, rtol=rtol, dt=dt, save_dt=-1.0)
         s = res.summary()

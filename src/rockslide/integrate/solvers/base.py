@@ -65,10 +65,15 @@ class ExplicitRK:
         Kept per class with the attribute objects it was made from, and made
         anew when an instance's differ (the kernels only read it).
         """
+        mine = self.__dict__.get("_tableau")
+        if mine is not None:
+            return mine
         attrs = tuple(getattr(self, a) for a in _TABLEAU_ATTRS)
         cached = _TABLEAUS.get(type(self))
         if cached is None or not all(u is v for u, v in zip(cached[0], attrs, strict=True)):
             cached = _TABLEAUS[type(self)] = (attrs, self._make_tableau())
+        # an instance's tableau attributes do not change (solvers are frozen): kept on it too
+        object.__setattr__(self, "_tableau", cached[1])
         return cached[1]
 
     def _make_tableau(self) -> Tableau:
