@@ -148,3 +148,35 @@ def test_the_samples_weights_made_once_give_the_dense_output_to_the_bit():
                 kn.dense_eval(y0, K, tab.Pd, h, j / (solver.n_sub + 1.0), ref)
                 assert np.array_equal(out[: 2 * NQ], ref[: 2 * NQ])
                 assert np.array_equal(out[2 * NQ :], y0[2 * NQ :])
+
+
+def test_the_seated_bodys_kept_pose_terms_give_the_event_values_of_a_fresh_evaluation():
+    # the seated body's geometry is made once per pose (kept in the work arrays); under any
+    # excitation, and after the pose or a feature changes, its event values are those of
+    # fresh work arrays, to the bit
+    import rockslide as rs
+    from rockslide.dynamics.reduced import new_work
+    from rockslide.dynamics.state import NSITE, NY, STICK
+    from rockslide.integrate.events import NEV, event_values
+
+    for name in ("housner-block", "nozaki2009"):
+        model = rs.preset(name)
+        P, S = model.pack()
+        cs = np.full(NSITE, STICK, dtype=np.int64)
+        sig = np.zeros(NSITE)
+        y = np.zeros(NY)
+        y[0], y[1] = model.rest
+        enabled = np.ones(NEV, dtype=np.bool_)
+        kept = new_work()
+        rng = np.random.default_rng(3)
+        for i in range(40):
+            if i % 10 == 9:
+                y[0] += 0.01  # another pose (the body slid)
+            feat = np.array([i % 2, 0], dtype=np.int64) if name == "housner-block" else np.zeros(NSITE, dtype=np.int64)
+            aX, aY = rng.normal(0.0, 8.0, size=2)
+            out = []
+            for wk in (kept, new_work()):
+                g, yd, lam = np.empty(NEV), np.empty(NY), np.empty((NSITE, 2))
+                event_values(cs, sig, feat, y, aX, aY, P, S, enabled, np.ones(NSITE, dtype=np.bool_), g, yd, lam, wk)
+                out.append(g)
+            assert np.array_equal(out[0], out[1]), (name, i)

@@ -44,6 +44,7 @@ from collections import namedtuple
 import numpy as np
 
 from .._jit import njit
+from ..contact.friction import SLIDE_TERMS
 from ..contact.geometry import ARC, LINE, POINT, n_params, turn
 from ..contact.jacobians import J_G, J_Q, J_S, J_WIDTH, constraint_rows, n_rows
 from .state import (
@@ -67,9 +68,13 @@ from .state import (
 
 #: work arrays: ``J`` the constraint terms of each site (see
 #: :func:`~rockslide.contact.jacobians.constraint_rows`), ``row`` per site its
-#: rolling row ``B`` (3), then scratch of at most two rows ``h`` and columns
-#: ``c`` and their right-hand side ``r`` (the projection's)
-Work = namedtuple("Work", ["J", "row", "h", "c", "r"])
+#: rolling row ``B`` (3), ``h`` two velocity rows (the projection's scratch) and
+#: ``seat`` the seated body's pose terms (:func:`~rockslide.integrate.events.seated_terms`,
+#: NaN: none yet).  A Work serves one model: the seated terms are kept by pose.
+#: (Every array here is passed with each right-hand side: no more than needed.)
+Work = namedtuple("Work", ["J", "row", "h", "seat"])
+#: the length of Work.seat (events.SEAT_TERMS, which imports this module)
+SEAT_WORK = 2 * NSITE + SLIDE_TERMS + 3 + NSITE
 # columns of Work.row
 R_B = 0
 R_WIDTH = 3
@@ -78,7 +83,7 @@ R_WIDTH = 3
 @njit(cache=True)
 def new_work():
     """Work arrays for :func:`solve_rates` (allocate once per loop, not per call)."""
-    return Work(np.empty((NSITE, 3, J_WIDTH)), np.empty((NSITE, R_WIDTH)), np.empty((2, 3)), np.empty((3, 2)), np.empty(2))
+    return Work(np.empty((NSITE, 3, J_WIDTH)), np.empty((NSITE, R_WIDTH)), np.empty((2, 3)), np.full(SEAT_WORK, np.nan))
 
 
 @njit(cache=True, inline="always", _nrt=False)

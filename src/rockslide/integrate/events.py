@@ -35,7 +35,7 @@ import math
 import numpy as np
 
 from .._jit import njit
-from ..contact.friction import seated_slide_drive
+from ..contact.friction import SLIDE_TERMS, seated_slide_terms, slide_drive_of
 from ..contact.geometry import (
     CORNER_HI,
     EXT_HI,
@@ -48,7 +48,7 @@ from ..contact.geometry import (
     nearest_feature,
 )
 from ..dynamics.rates import accelerations
-from ..dynamics.reduced import lever_x, tangential_velocity
+from ..dynamics.reduced import SEAT_WORK, lever_x, tangential_velocity
 from ..dynamics.state import (
     FLIGHT,
     NQ,
@@ -257,11 +257,67 @@ def first_event(roots, mask):
 @njit(cache=True, _nrt=False)
 def seated_moment(site, y, aX, aY, P):
     """Moment about the site's contact point of gravity and d'Alembert force."""
+    px, py = _contact_point(site, y)
+    return _moment_about(px, py, y, aX, aY, P)
+
+
+@njit(cache=True, inline="always", _nrt=False)
+def _contact_point(site, y):
     _, s1, _, _, _ = closest_contact(site, y[0], y[1], y[2])
     px, py, _, _ = body_point(site, y[0], y[1], y[2], s1)
+    return px, py
+
+
+@njit(cache=True, inline="always", _nrt=False)
+def _moment_about(px, py, y, aX, aY, P):
     fx = -P[P_M] * aX
     fy = -P[P_M] * (P[P_G] + aY)
     return (y[0] - px) * fy - (y[1] - py) * fx
+
+
+#: the seated body's pose terms (:func:`seated_terms`): its contact points (x, y per
+#: site), those of the slide drive, then the pose and features they are of (X, Y, theta, feat)
+SEAT_KEY = 2 * NSITE + SLIDE_TERMS
+SEAT_TERMS = SEAT_KEY + 3 + NSITE
+assert SEAT_TERMS == SEAT_WORK
+assert SLIDE_TERMS == 31  # the terms seated_event_values reads
+
+
+@njit(cache=True, _nrt=False)
+def seated_terms(S, feat, y, P, seat):
+    """The seated body's event terms that depend on its pose alone, into ``seat`` (``SEAT_TERMS``).
+
+    The contact point of each site, then the pose terms of the slide drive
+    (:func:`~rockslide.contact.friction.seated_slide_terms`).  The seated
+    body does not move: they hold while the excitation changes, for every
+    event sample of its steps (:func:`event_values` keeps them in ``wk.seat``).
+    """
+    for k in range(NSITE):
+        seat[2 * k], seat[2 * k + 1] = _contact_point(S[k, feat[k]], y)
+    T = seated_slide_terms(S, feat, y, P[P_M], P[P_I], P[P_MU0])
+    for i in range(SLIDE_TERMS):
+        seat[2 * NSITE + i] = T[i]
+    seat[SEAT_KEY] = y[0]
+    seat[SEAT_KEY + 1] = y[1]
+    seat[SEAT_KEY + 2] = y[2]
+    seat[SEAT_KEY + 3] = feat[0]
+    seat[SEAT_KEY + 4] = feat[1]
+
+
+@njit(cache=True, _nrt=False)
+def _seated_events(pts, T, y, aX, aY, P, g):
+    """The seated body's events from its pose terms: contact points ``pts`` and the slide drive's ``T``."""
+    load = P[P_G] + aY
+    for k in range(NSITE):
+        side = P[P_SIDE0 + k]
+        # rocking on site k turns the body by -side: uplift when the
+        # moment about k's contact point has that sign.  Uplift needs a
+        # base that pushes: when the vertical load vanishes both moments
+        # vanish with it, and the body leaves the base (EV_SEAT_LIFT).
+        m = -side * _moment_about(pts[2 * k], pts[2 * k + 1], y, aX, aY, P)
+        g[EV_UPLIFT + k] = m if load > 0.0 else -abs(m) - 1.0
+    g[EV_SEAT_LIFT] = -load
+    g[EV_SEAT_SLIP] = slide_drive_of(T, aX, aY, P[P_M], P[P_G])[0]
 
 
 @njit(cache=True, _nrt=False)
@@ -342,17 +398,13 @@ def event_values(cs, sig, feat, y, aX, aY, P, S, enabled, touch_arm, g, ydot, la
     mode, pivot = mode_of(cs)
     accelerations(cs, sig, feat, y, aX, aY, P, S, ydot, lam, wk)
     if mode == SEATED:
-        load = P[P_G] + aY
-        for k in range(NSITE):
-            side = P[P_SIDE0 + k]
-            # rocking on site k turns the body by -side: uplift when the
-            # moment about k's contact point has that sign.  Uplift needs a
-            # base that pushes: when the vertical load vanishes both moments
-            # vanish with it, and the body leaves the base (EV_SEAT_LIFT).
-            m = -side * seated_moment(S[k, feat[k]], y, aX, aY, P)
-            g[EV_UPLIFT + k] = m if load > 0.0 else -abs(m) - 1.0
-        g[EV_SEAT_LIFT] = -load
-        g[EV_SEAT_SLIP] = seated_slide_drive(S, feat, y, aX, aY, P[P_M], P[P_I], P[P_G], P[P_MU0])[0]
+        seat = wk.seat
+        # the seated body does not move: its pose terms are made once for the pose (and
+        # features) and serve every event sample of its steps
+        if not (seat[SEAT_KEY] == y[0] and seat[SEAT_KEY + 1] == y[1] and seat[SEAT_KEY + 2] == y[2]
+                and seat[SEAT_KEY + 3] == feat[0] and seat[SEAT_KEY + 4] == feat[1]):  # fmt: skip
+            seated_terms(S, feat, y, P, seat)
+        _seated_from(seat, y, aX, aY, P, g)
     else:
         for k in range(NSITE):
             if cs[k] == OPEN:
@@ -389,3 +441,17 @@ def event_values(cs, sig, feat, y, aX, aY, P, S, enabled, touch_arm, g, ydot, la
         if not enabled[k]:
             g[k] = INACTIVE
     return pen, pull, cone
+
+
+@njit(cache=True, _nrt=False)
+def _seated_from(seat, y, aX, aY, P, g):
+    """The seated body's events from its pose terms ``seat`` (:func:`seated_terms`)."""
+    o = 2 * NSITE
+    T = (
+        seat[o], seat[o + 1], seat[o + 2], seat[o + 3], seat[o + 4], seat[o + 5], seat[o + 6], seat[o + 7],
+        seat[o + 8], seat[o + 9], seat[o + 10], seat[o + 11], seat[o + 12], seat[o + 13], seat[o + 14],
+        seat[o + 15], seat[o + 16], seat[o + 17], seat[o + 18], seat[o + 19], seat[o + 20], seat[o + 21],
+        seat[o + 22], seat[o + 23], seat[o + 24], seat[o + 25], seat[o + 26], seat[o + 27], seat[o + 28],
+        seat[o + 29], seat[o + 30],
+    )  # fmt: skip
+    _seated_events((seat[0], seat[1], seat[2], seat[3]), T, y, aX, aY, P, g)
