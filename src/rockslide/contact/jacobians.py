@@ -30,7 +30,7 @@ import numpy as np
 
 from .._jit import njit
 from ..dynamics.state import NQ, NY
-from .geometry import LINE, POINT, base_eval, body_eval, has_tangency, n_params, turn
+from .geometry import POINT, base_eval, body_eval, has_tangency, n_params, turn
 
 
 @njit(cache=True, _nrt=False)
@@ -42,41 +42,6 @@ def n_rows(site):
 # columns of a site's block of constraint terms J[k] (3 rows): Cq, Cs, gamma, C
 J_Q, J_S, J_G, J_C = 0, 3, 5, 6
 J_WIDTH = 7
-
-
-@njit(cache=True, inline="always", _nrt=False)
-def _point_on_line(site, y, i0, J, k, th, thd):
-    """:func:`constraint_rows` of a body point on a base line (a corner on flat ground, the usual pivot).
-
-    The general rows with ``u' = u'' = 0``, ``v' = t``, ``v'' = 0`` and a
-    constant normal: the same products in the same order, less those with
-    a zero factor, so the values are the general ones to the bit.
-    """
-    s2 = y[i0 + 1]
-    c = math.cos(th)
-    sn = math.sin(th)
-    Aux, Auy = turn(c, sn, site[1], site[2])
-    tx = site[10]
-    ty = site[11]
-    nx = -ty
-    ny = tx
-    J[k, 0, J_C] = y[0] + Aux - (site[8] + s2 * tx)
-    J[k, 1, J_C] = y[1] + Auy - (site[9] + s2 * ty)
-    J[k, 0, J_Q] = 1.0
-    J[k, 0, J_Q + 1] = 0.0
-    J[k, 0, J_Q + 2] = -Auy
-    J[k, 1, J_Q] = 0.0
-    J[k, 1, J_Q + 1] = 1.0
-    J[k, 1, J_Q + 2] = Aux
-    J[k, 0, J_S] = -tx
-    J[k, 1, J_S] = -ty
-    # the quadratic terms: -thd^2 A u alone
-    J[k, 0, J_G] = -(-thd * thd * Aux)
-    J[k, 1, J_G] = -(-thd * thd * Auy)
-    # the rolling row: t = (ny, -nx), its rate zero, the point's rate of A J u = -thd A u
-    rtx, rty = ny, -nx
-    groll = -((rtx * (-thd * Aux) + rty * (-thd * Auy)) * thd)
-    return nx, ny, rtx, rty, -rtx * Auy + rty * Aux, groll
 
 
 # explicit types: a constant argument would compile it once per value
@@ -96,8 +61,6 @@ def constraint_rows(site, y, i0, J, k):
     rk = int(site[7])
     th = y[2]
     thd = y[NQ + 2]
-    if bk == POINT and rk == LINE:
-        return _point_on_line(site, y, i0, J, k, th, thd)
     s1 = y[i0]
     s2 = y[i0 + 1]
     s1d = y[NQ + i0]
