@@ -73,8 +73,11 @@ from .state import (
 #: NaN: none yet).  A Work serves one model: the seated terms are kept by pose.
 #: (Every array here is passed with each right-hand side: no more than needed.)
 Work = namedtuple("Work", ["J", "row", "h", "seat"])
-#: the length of Work.seat (events.SEAT_TERMS, which imports this module)
-SEAT_WORK = 2 * NSITE + SLIDE_TERMS + 3 + NSITE
+#: the layout of Work.seat (:func:`~rockslide.integrate.events.seated_terms`): the contact
+#: points (x, y per site), the slide drive's pose terms, then at ``SEAT_KEY`` the pose
+#: (X, Y, theta) and the features they are of
+SEAT_KEY = 2 * NSITE + SLIDE_TERMS
+SEAT_TERMS = SEAT_KEY + 3 + NSITE
 # columns of Work.row
 R_B = 0
 R_WIDTH = 3
@@ -83,7 +86,7 @@ R_WIDTH = 3
 @njit(cache=True)
 def new_work():
     """Work arrays for :func:`solve_rates` (allocate once per loop, not per call)."""
-    return Work(np.empty((NSITE, 3, J_WIDTH)), np.empty((NSITE, R_WIDTH)), np.empty((2, 3)), np.full(SEAT_WORK, np.nan))
+    return Work(np.empty((NSITE, 3, J_WIDTH)), np.empty((NSITE, R_WIDTH)), np.empty((2, 3)), np.full(SEAT_TERMS, np.nan))
 
 
 @njit(cache=True, inline="always", _nrt=False)

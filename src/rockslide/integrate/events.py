@@ -48,7 +48,7 @@ from ..contact.geometry import (
     nearest_feature,
 )
 from ..dynamics.rates import accelerations
-from ..dynamics.reduced import SEAT_WORK, lever_x, tangential_velocity
+from ..dynamics.reduced import SEAT_KEY, lever_x, tangential_velocity
 from ..dynamics.state import (
     FLIGHT,
     NQ,
@@ -254,15 +254,9 @@ def first_event(roots, mask):
     return best
 
 
-@njit(cache=True, _nrt=False)
-def seated_moment(site, y, aX, aY, P):
-    """Moment about the site's contact point of gravity and d'Alembert force."""
-    px, py = _contact_point(site, y)
-    return _moment_about(px, py, y, aX, aY, P)
-
-
 @njit(cache=True, inline="always", _nrt=False)
 def _contact_point(site, y):
+    """The contact point of a closed site (its nearest point on the body)."""
     _, s1, _, _, _ = closest_contact(site, y[0], y[1], y[2])
     px, py, _, _ = body_point(site, y[0], y[1], y[2], s1)
     return px, py
@@ -270,22 +264,18 @@ def _contact_point(site, y):
 
 @njit(cache=True, inline="always", _nrt=False)
 def _moment_about(px, py, y, aX, aY, P):
+    """Moment about the contact point ``(px, py)`` of gravity and d'Alembert force."""
     fx = -P[P_M] * aX
     fy = -P[P_M] * (P[P_G] + aY)
     return (y[0] - px) * fy - (y[1] - py) * fx
 
 
-#: the seated body's pose terms (:func:`seated_terms`): its contact points (x, y per
-#: site), those of the slide drive, then the pose and features they are of (X, Y, theta, feat)
-SEAT_KEY = 2 * NSITE + SLIDE_TERMS
-SEAT_TERMS = SEAT_KEY + 3 + NSITE
-assert SEAT_TERMS == SEAT_WORK
-assert SLIDE_TERMS == 31  # the terms seated_event_values reads
+assert SLIDE_TERMS == 31  # the terms _seated_from reads
 
 
 @njit(cache=True, _nrt=False)
 def seated_terms(S, feat, y, P, seat):
-    """The seated body's event terms that depend on its pose alone, into ``seat`` (``SEAT_TERMS``).
+    """The seated body's event terms that depend on its pose alone, into ``seat`` (``Work.seat``).
 
     The contact point of each site, then the pose terms of the slide drive
     (:func:`~rockslide.contact.friction.seated_slide_terms`).  The seated
@@ -382,7 +372,9 @@ def event_values(cs, sig, feat, y, aX, aY, P, S, enabled, touch_arm, g, ydot, la
     ``touch_arm``: per site, whether an open site's event is its gap (see
     :func:`open_site_event`).
 
-    ``wk``: work arrays (:func:`~rockslide.dynamics.reduced.new_work`).
+    ``wk``: work arrays (:func:`~rockslide.dynamics.reduced.new_work`) of
+    this model; they keep the seated body's pose terms (:func:`seated_terms`)
+    for the samples that follow at the same pose.
 
     Events not defined in the state (or not enabled) get ``INACTIVE``.
     Returns the invariants of the state: ``(penetration, pull, cone)``, the
