@@ -39,6 +39,16 @@ def visited_states(name, slide, over, exc, duration):
     return model, run, rows
 
 
+def saved_state(run, row):
+    """A saved row of a run as ``(t, y, cs, sig, feat, aX, aY)``."""
+    t, y = row[0], row[1 : 1 + NY].copy()
+    cs = row[kn.COL_CS : kn.COL_CS + NSITE].astype(np.int64)
+    sig = row[kn.COL_SIG : kn.COL_SIG + NSITE].copy()
+    feat = row[kn.COL_FEAT : kn.COL_FEAT + NSITE].astype(np.int64)
+    aX, aY = exc_eval(t, run.ekind, run.epar, run.etab)
+    return t, y, cs, sig, feat, aX, aY
+
+
 @pytest.mark.parametrize("case", CASES, ids=[f"{c[0]}-{c[1]}-{i}" for i, c in enumerate(CASES)])
 def test_eliminated_solve_equals_dense_solve(case):
     model, run, rows = visited_states(*case)
@@ -47,11 +57,7 @@ def test_eliminated_solve_equals_dense_solve(case):
     modes = set()
     worst = 0.0
     for row in rows:
-        t, y = row[0], row[1 : 1 + NY].copy()
-        cs = row[kn.COL_CS : kn.COL_CS + NSITE].astype(np.int64)
-        sig = row[kn.COL_SIG : kn.COL_SIG + NSITE].copy()
-        feat = row[kn.COL_FEAT : kn.COL_FEAT + NSITE].astype(np.int64)
-        aX, aY = exc_eval(t, run.ekind, run.epar, run.etab)
+        t, y, cs, sig, feat, aX, aY = saved_state(run, row)
         yd1, lam1 = np.empty(NY), np.empty((NSITE, 2))
         yd2, lam2 = np.empty(NY), np.empty((NSITE, 2))
         accelerations(cs, sig, feat, y, aX, aY, P, S, yd1, lam1, wk)
@@ -73,13 +79,9 @@ def test_eliminated_solve_satisfies_constraint_rows_and_newton_euler(case):
     wk = new_work()
     checked = 0
     for row in rows:
-        t, y = row[0], row[1 : 1 + NY].copy()
-        cs = row[kn.COL_CS : kn.COL_CS + NSITE].astype(np.int64)
+        t, y, cs, sig, feat, aX, aY = saved_state(run, row)
         if np.all(cs != OPEN) and not np.all(cs == 2):
             continue  # seated: nothing moves
-        sig = row[kn.COL_SIG : kn.COL_SIG + NSITE].copy()
-        feat = row[kn.COL_FEAT : kn.COL_FEAT + NSITE].astype(np.int64)
-        aX, aY = exc_eval(t, run.ekind, run.epar, run.etab)
         yd, lam = np.empty(NY), np.empty((NSITE, 2))
         accelerations(cs, sig, feat, y, aX, aY, P, S, yd, lam, wk)
         qdd = yd[NQ : NQ + 3]
@@ -136,11 +138,7 @@ def test_pivot_closed_forms_equal_the_general_elimination_to_the_bit(pair):
         model, run, rows = visited_states(*case)
         P, S = run.P, run.S
         for row in rows:
-            t, y = row[0], row[1 : 1 + NY].copy()
-            cs = row[kn.COL_CS : kn.COL_CS + NSITE].astype(np.int64)
-            sig = row[kn.COL_SIG : kn.COL_SIG + NSITE].copy()
-            feat = row[kn.COL_FEAT : kn.COL_FEAT + NSITE].astype(np.int64)
-            aX, aY = exc_eval(t, run.ekind, run.epar, run.etab)
+            t, y, cs, sig, feat, aX, aY = saved_state(run, row)
             wk1, wk2 = new_work(), new_work()
             yd1, lam1 = np.zeros(NY), np.empty((NSITE, 2))
             yd2, lam2 = np.zeros(NY), np.empty((NSITE, 2))

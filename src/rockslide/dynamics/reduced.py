@@ -167,6 +167,33 @@ def _sdd(site, k, qdd0, qdd1, qdd2, J, ydot):
 
 
 @njit(cache=True, inline="always", _nrt=False)
+def _eliminate(h0, c0, r0, h1, c1, r1, two, P, aX, aY):
+    """Step 3 of the module docstring: ``(x0, x1, q'')`` for the unknowns with rows ``h``, columns
+    ``c`` and right-hand sides ``r`` (the second only when ``two``; ``M = diag(M, M, I)`` inverted)."""
+    M = P[P_M]
+    mi0 = 1.0 / M
+    mi2 = 1.0 / P[P_I]
+    F0 = -M * aX
+    F1 = -M * (P[P_G] + aY)
+    # W x = r - h Minv F
+    W00 = mi0 * (h0[0] * c0[0] + h0[1] * c0[1]) + mi2 * h0[2] * c0[2]
+    if not two:
+        x0 = (r0 - mi0 * (h0[0] * F0 + h0[1] * F1)) / W00
+        return x0, 0.0, mi0 * (F0 + c0[0] * x0), mi0 * (F1 + c0[1] * x0), mi2 * (c0[2] * x0)
+    W01 = mi0 * (h0[0] * c1[0] + h0[1] * c1[1]) + mi2 * h0[2] * c1[2]
+    W10 = mi0 * (h1[0] * c0[0] + h1[1] * c0[1]) + mi2 * h1[2] * c0[2]
+    W11 = mi0 * (h1[0] * c1[0] + h1[1] * c1[1]) + mi2 * h1[2] * c1[2]
+    b0 = r0 - mi0 * (h0[0] * F0 + h0[1] * F1)
+    b1 = r1 - mi0 * (h1[0] * F0 + h1[1] * F1)
+    det = W00 * W11 - W01 * W10
+    x0 = (W11 * b0 - W01 * b1) / det
+    x1 = (W00 * b1 - W10 * b0) / det
+    return (
+        x0, x1, mi0 * (F0 + c0[0] * x0 + c1[0] * x1), mi0 * (F1 + c0[1] * x0 + c1[1] * x1), mi2 * (c0[2] * x0 + c1[2] * x1)
+    )  # fmt: skip
+
+
+@njit(cache=True, inline="always", _nrt=False)
 def _reduced_solve(cs, sig, sn, feat, y, aX, aY, P, S, lam, wk, ydot):
     """Steps 1-3 of the module docstring for the closed sites; fills ``q''`` in ``ydot`` and ``lam``.
 
@@ -175,11 +202,6 @@ def _reduced_solve(cs, sig, sn, feat, y, aX, aY, P, S, lam, wk, ydot):
     and column ``B``) or ``lam_n`` of the second closed site.  Rows and
     columns stay in registers (tuples), not in arrays.
     """
-    M = P[P_M]
-    mi0 = 1.0 / M
-    mi2 = 1.0 / P[P_I]
-    F0 = -M * aX
-    F1 = -M * (P[P_G] + aY)
     k0 = -1
     k1 = -1
     for k in range(NSITE):
@@ -208,26 +230,7 @@ def _reduced_solve(cs, sig, sn, feat, y, aX, aY, P, S, lam, wk, ydot):
         two = False
         h1 = c1 = (0.0, 0.0, 0.0)
         r1 = 0.0
-    # W x = r - h Minv F
-    W00 = mi0 * (h0[0] * c0[0] + h0[1] * c0[1]) + mi2 * h0[2] * c0[2]
-    if not two:
-        x0 = (r0 - mi0 * (h0[0] * F0 + h0[1] * F1)) / W00
-        x1 = 0.0
-        qdd0 = mi0 * (F0 + c0[0] * x0)
-        qdd1 = mi0 * (F1 + c0[1] * x0)
-        qdd2 = mi2 * (c0[2] * x0)
-    else:
-        W01 = mi0 * (h0[0] * c1[0] + h0[1] * c1[1]) + mi2 * h0[2] * c1[2]
-        W10 = mi0 * (h1[0] * c0[0] + h1[1] * c0[1]) + mi2 * h1[2] * c0[2]
-        W11 = mi0 * (h1[0] * c1[0] + h1[1] * c1[1]) + mi2 * h1[2] * c1[2]
-        b0 = r0 - mi0 * (h0[0] * F0 + h0[1] * F1)
-        b1 = r1 - mi0 * (h1[0] * F0 + h1[1] * F1)
-        det = W00 * W11 - W01 * W10
-        x0 = (W11 * b0 - W01 * b1) / det
-        x1 = (W00 * b1 - W10 * b0) / det
-        qdd0 = mi0 * (F0 + c0[0] * x0 + c1[0] * x1)
-        qdd1 = mi0 * (F1 + c0[1] * x0 + c1[1] * x1)
-        qdd2 = mi2 * (c0[2] * x0 + c1[2] * x1)
+    x0, x1, qdd0, qdd1, qdd2 = _eliminate(h0, c0, r0, h1, c1, r1, two, P, aX, aY)
     ydot[NQ] = qdd0
     ydot[NQ + 1] = qdd1
     ydot[NQ + 2] = qdd2
@@ -305,40 +308,20 @@ def solve_rates(cs, sig, feat, y, aX, aY, P, S, ydot, lam, wk):
 
 @njit(cache=True, inline="always", _nrt=False)
 def _pivot_solve(k, sig_k, sn_k, a0, a1, a2, B0, B1, B2, r, groll, aX, aY, P, ydot, lam):
-    """Step 3 of the module docstring for one closed site with its row ``a``, rolling row ``B``
-    and right-hand sides ``r``, ``gamma_roll``: ``q''`` into ``ydot``, the forces into ``lam``;
-    returns ``q''``.  ``sig_k = 0``: the site sticks."""
-    M = P[P_M]
-    mi0 = 1.0 / M
-    mi2 = 1.0 / P[P_I]
-    F0 = -M * aX
-    F1 = -M * (P[P_G] + aY)
+    """The elimination of :func:`_reduced_solve` for one closed site with its row ``a``, rolling
+    row ``B`` and right-hand sides ``r``, ``gamma_roll``: ``q''`` into ``ydot``, the forces into
+    ``lam``; returns ``q''``.  ``sig_k = 0``: the site sticks."""
+    a = (a0, a1, a2)
+    B = (B0, B1, B2)
     if sig_k == 0.0:
         # stick: the unknowns lam_n (row and column a) and lam_t (row and column B)
-        W00 = mi0 * (a0 * a0 + a1 * a1) + mi2 * a2 * a2
-        W01 = mi0 * (a0 * B0 + a1 * B1) + mi2 * a2 * B2
-        W10 = mi0 * (B0 * a0 + B1 * a1) + mi2 * B2 * a2
-        W11 = mi0 * (B0 * B0 + B1 * B1) + mi2 * B2 * B2
-        b0 = r - mi0 * (a0 * F0 + a1 * F1)
-        b1 = groll - mi0 * (B0 * F0 + B1 * F1)
-        det = W00 * W11 - W01 * W10
-        x0 = (W11 * b0 - W01 * b1) / det
-        x1 = (W00 * b1 - W10 * b0) / det
-        qdd0 = mi0 * (F0 + a0 * x0 + B0 * x1)
-        qdd1 = mi0 * (F1 + a1 * x0 + B1 * x1)
-        qdd2 = mi2 * (a2 * x0 + B2 * x1)
+        x0, x1, qdd0, qdd1, qdd2 = _eliminate(a, a, r, B, B, groll, True, P, aX, aY)
         lam_t = x1
     else:
         # slip: friction -mu sig sn lam_n along t in the column of lam_n
         fslip = P[P_MU] * sig_k * sn_k
-        c0 = a0 - fslip * B0
-        c1 = a1 - fslip * B1
-        c2 = a2 - fslip * B2
-        W00 = mi0 * (a0 * c0 + a1 * c1) + mi2 * a2 * c2
-        x0 = (r - mi0 * (a0 * F0 + a1 * F1)) / W00
-        qdd0 = mi0 * (F0 + c0 * x0)
-        qdd1 = mi0 * (F1 + c1 * x0)
-        qdd2 = mi2 * (c2 * x0)
+        c = (a0 - fslip * B0, a1 - fslip * B1, a2 - fslip * B2)
+        x0, _, qdd0, qdd1, qdd2 = _eliminate(a, c, r, a, c, 0.0, False, P, aX, aY)
         lam_t = -P[P_MU] * sig_k * sn_k * x0
     ydot[NQ] = qdd0
     ydot[NQ + 1] = qdd1
