@@ -563,15 +563,15 @@ def _track_theta(stats, th, t):
 
 
 @njit(cache=True, _nrt=False)
-def track_tilt(t0, h, y0, K, Pd, ta, tb, wa, wb, bst, stats):
-    """Add the tilt at a turning point (``theta' = 0``) between ``ta`` and ``tb`` to the running maximum.
+def tilt_peak(t0, h, y0, K, Pd, ta, tb, wa, wb, bst):
+    """``(|theta|, t)`` at the turning point (``theta' = 0``) between ``ta`` and ``tb``; ``(-inf, nan)`` if none.
 
     ``wa``, ``wb``: ``theta'`` at the ends; where it changes sign the turning
     point is located on the dense output (Brent, state in ``bst``), so that
     the largest tilt is the peak itself, not the nearest sample.
     """
     if not (wa * wb < 0.0):
-        return
+        return -math.inf, math.nan
     # the root of s * theta' with s making the values cross upwards
     sg = 1.0 if wa < 0.0 else -1.0
     brent_init(bst, ta, tb, sg * wa, sg * wb)
@@ -581,7 +581,14 @@ def track_tilt(t0, h, y0, K, Pd, ta, tb, wa, wb, bst, stats):
             break
         bst[BS_FB] = sg * dense_tilt(y0, K, Pd, h, (tk - t0) / h)[1]
     tp = brent_result(bst)
-    _track_theta(stats, abs(dense_tilt(y0, K, Pd, h, (tp - t0) / h)[0]), tp)
+    return abs(dense_tilt(y0, K, Pd, h, (tp - t0) / h)[0]), tp
+
+
+@njit(cache=True, _nrt=False)
+def track_tilt(t0, h, y0, K, Pd, ta, tb, wa, wb, bst, stats):
+    """Add the tilt at a turning point between ``ta`` and ``tb`` (:func:`tilt_peak`) to the running maximum."""
+    peak, tp = tilt_peak(t0, h, y0, K, Pd, ta, tb, wa, wb, bst)
+    _track_theta(stats, peak, tp)
 
 
 @njit(cache=True, _nrt=False)
@@ -933,14 +940,29 @@ def advance(y, t, t_end, h, con, P, S, frc, tab, ctl, rec, br, sc):
             for k in range(NEV):
                 if G[j, k] < 0.0:
                     armed[k] = True
+        # the running maxima: each one's largest value over the step's samples (and, for the
+        # tilt, its turning points), taken in time order so that it keeps the first time the
+        # value is reached, as one update per step would by sample
+        b_th = b_pen = b_pull = b_cone = -math.inf
+        t_th = t_pen = t_pull = t_cone = t
         for j in range(nsamp):
             ts = t + h * j / (n_sub + 1.0)
-            _track_theta(stats, ths[j], ts)
-            if j > 0:
-                track_tilt(t, h, y, K, Pd, t + h * (j - 1) / (n_sub + 1.0), ts, oms[j - 1], oms[j], bst, stats)
-            _track(stats, ST_PEN, inv[j, 0], ts)
-            _track(stats, ST_PULL, inv[j, 1], ts)
-            _track(stats, ST_CONE, inv[j, 2], ts)
+            if ths[j] > b_th:
+                b_th, t_th = ths[j], ts
+            if j > 0 and oms[j - 1] * oms[j] < 0.0:
+                peak, tp = tilt_peak(t, h, y, K, Pd, t + h * (j - 1) / (n_sub + 1.0), ts, oms[j - 1], oms[j], bst)
+                if peak > b_th:
+                    b_th, t_th = peak, tp
+            if inv[j, 0] > b_pen:
+                b_pen, t_pen = inv[j, 0], ts
+            if inv[j, 1] > b_pull:
+                b_pull, t_pull = inv[j, 1], ts
+            if inv[j, 2] > b_cone:
+                b_cone, t_cone = inv[j, 2], ts
+        _track_theta(stats, b_th, t_th)
+        _track(stats, ST_PEN, b_pen, t_pen)
+        _track(stats, ST_PULL, b_pull, t_pull)
+        _track(stats, ST_CONE, b_cone, t_cone)
         stats[ST_RESIDUAL] = max(stats[ST_RESIDUAL], res)
         stats[ST_STEPS] += 1.0
         if rec.save_dt > 0.0:
