@@ -141,6 +141,31 @@ def _edges(x):
     return np.concatenate([[x[0] - (mid[0] - x[0])], mid, [x[-1] + (x[-1] - mid[-1])]])
 
 
+def _uniform(x) -> bool:
+    """Equally spaced values (to 1e-6 of a step): their cells are the pixels of one image."""
+    if x.size < 3:
+        return True
+    d = np.diff(x)
+    return bool(np.all(np.abs(d - d[0]) <= 1e-6 * abs(d[0])))
+
+
+def _cells(ax, x, y, grid, cmap):
+    """Coloured cells around the grid values ``x`` (columns) and ``y`` (rows) of ``grid[row, col]``.
+
+    The classes are the integers 0, 1, ... of ``cmap``'s colours, NaN none.
+    On an equally spaced grid the cells are one image of one pixel per cell
+    (an SVG holds it at that size, drawn unsmoothed); otherwise one
+    quadrilateral per cell, rasterized in an SVG.
+    """
+    vmin, vmax = -0.5, cmap.N - 0.5
+    ex, ey = _edges(x), _edges(y)
+    if _uniform(x) and _uniform(y):
+        ax.imshow(grid, cmap=cmap, vmin=vmin, vmax=vmax, origin="lower", extent=(ex[0], ex[-1], ey[0], ey[-1]),
+                  aspect="auto", interpolation="none")  # fmt: skip
+    else:
+        ax.pcolormesh(ex, ey, grid, cmap=cmap, vmin=vmin, vmax=vmax, shading="flat", rasterized=True)
+
+
 def _map_background(ax, mp):
     from matplotlib.colors import ListedColormap
     from matplotlib.patches import Patch
@@ -159,8 +184,7 @@ def _map_background(ax, mp):
             if key(fi, aj) in failed:
                 grid[j, i] = 3.0
     colors = (*CLASS_COLORS, FAILED_COLOR)
-    # (rasterized: in an SVG thousands of cells are one image, not one path each)
-    ax.pcolormesh(_edges(f), _edges(a), grid, cmap=ListedColormap(colors), vmin=-0.5, vmax=3.5, shading="flat", rasterized=True)
+    _cells(ax, f, a, grid, ListedColormap(colors))
     names = ("rest", "rocking", "overturned", "failed")
     return [Patch(color=c, label=f"map: {n}") for c, n in zip(colors, names, strict=True) if n != "failed" or failed]
 
@@ -297,7 +321,7 @@ def plot_spectrum(result, path=None, title=None):
 
     fig, ax = plt.subplots(figsize=(8, 5.5), constrained_layout=True)
     colors = [SPECTRUM_COLORS[n] for n in names]
-    ax.pcolormesh(_edges(r), _edges(a), grid, cmap=ListedColormap(colors), vmin=-0.5, vmax=4.5, shading="flat", rasterized=True)
+    _cells(ax, r, a, grid, ListedColormap(colors))
     first = result.minimum_overturning()
     xs = [k for k, v in first.items() if v is not None]
     ax.plot(xs, [first[k] for k in xs], "k-", lw=1.5, marker="o", ms=3, label="minimum overturning amplitude")
