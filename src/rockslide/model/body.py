@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 import numpy as np
 
@@ -79,7 +80,7 @@ class Body:
         ground = Line(0.0, 0.0, 1.0, 0.0)
         h = -float(right[1])
         sites = (Site("A", Point(float(right[0]), -h), ground), Site("B", Point(float(left[0]), -h), ground))
-        options = {"name": "outline"} | dict(model_options)
+        options: dict[str, Any] = {"name": "outline"} | dict(model_options)
         params = {"outline": [tuple(map(float, p)) for p in pts], "area": area}
         return Model(Body(float(M), float(I)), sites, rest=(0.0, h), params=params, **options)
 
