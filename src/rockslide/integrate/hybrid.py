@@ -362,19 +362,17 @@ class _Run:
     def flush_log(self):
         """The compiled loop's event rows as :class:`Event` objects."""
         n = int(self.lg.pos[0])
-        names = [self.site_name(k) for k in range(NSITE)]
-        # (one conversion to Python floats for all rows: a float() per field costs more than the run's events)
-        for row in self.lg.buf[:n].tolist():
-            t, kind, k = row[lp.LG_T], lp.KINDS[int(row[lp.LG_KIND])], int(row[lp.LG_SITE])
-            site = None if k < 0 else names[k]
+        # a site index of -1 (no site) reads the last name, None
+        names = [self.site_name(k) for k in range(NSITE)] + [None]
+        kinds, make, append = lp.KINDS, Event._make, self.events.append
+        # (one conversion to Python floats for all rows: a float() per field costs more
+        # than the run's events; the fields in Event's order, without its keywords)
+        for t, kind, k, w0, w1, pn, pt, lost, regime in self.lg.buf[:n, : lp.LG_WIDTH].tolist():
+            kind = kinds[int(kind)]
             if kind == "impact":
-                self.events.append(
-                    Event(t, kind, site, omega_before=row[lp.LG_W_BEFORE], omega_after=row[lp.LG_W_AFTER],
-                          impulse=(row[lp.LG_PN], row[lp.LG_PT]), energy_lost=row[lp.LG_LOST],
-                          regime="slide" if row[lp.LG_REGIME] == REG_SLIDE else "stick")
-                )  # fmt: skip
+                append(make((t, kind, names[int(k)], w0, w1, (pn, pt), lost, "slide" if regime == REG_SLIDE else "stick")))
             else:
-                self.events.append(Event(t, kind, site))
+                append(make((t, kind, names[int(k)], None, None, None, None, None)))
         self.lg.pos[0] = 0
 
     # --- the reference loop --------------------------------------------------------
