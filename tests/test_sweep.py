@@ -13,7 +13,7 @@ import pytest
 
 import rockslide as rs
 from rockslide.io import RunStore
-from rockslide.study import run_map
+from rockslide.study import run_map, run_maps
 from rockslide.sweep import (
     LocalExecutor,
     SerialExecutor,
@@ -107,6 +107,25 @@ def test_a_failed_run_is_recorded_and_the_sweep_goes_on(monkeypatch):
     failed = [r for r in res.rows if r["class"] == "failed"]
     assert len(failed) == 1 and "injected failure" in failed[0]["message"]
     assert len([r for r in res.rows if r["kind"] == "grid"]) == 4
+
+
+def test_maps_run_together_equal_maps_run_alone_each_in_its_store(tmp_path):
+    # the same frequencies and amplitudes for two models: each run must reach its own map and store
+    specs = [SweepSpec("nozaki2009", slide, {}, (1.2,), axis(5.0, 14.0, 3.0, "amplitude"), tol=0.5) for slide in (False, True)]
+    outs = [tmp_path / "no-slide.parquet", tmp_path / "slide.parquet"]
+    together = run_maps(specs, outs, workers=2)
+    for spec, out, res in zip(specs, outs, together, strict=True):
+        alone = frequency_amplitude_map(spec, SerialExecutor())
+        assert res.thresholds == alone.thresholds
+        assert [(r["amplitude"], r["class"], r["t_overturn"], r["n_steps"]) for r in res.rows] == [
+            (r["amplitude"], r["class"], r["t_overturn"], r["n_steps"]) for r in alone.rows
+        ]
+        df = pd.read_parquet(out)
+        assert len(df) == len(alone.rows) and set(df["model_slide"]) == {spec.slide}
+    # the slide and no-slide models part somewhere on this line, or the test shows nothing
+    assert [r["class"] for r in together[0].rows] != [r["class"] for r in together[1].rows] or together[0].thresholds != together[
+        1
+    ].thresholds
 
 
 def test_store_refuses_other_inputs_unless_overwrite(tmp_path):

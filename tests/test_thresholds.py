@@ -24,12 +24,13 @@ class Prescribed:
         self.runs = []
 
     def map_unordered(self, fn, tasks):
-        for task in tasks:
+        # a map's tasks are (map index, run task); each result names its map the same way
+        for i, task in tasks:
             f, a, kind = task[3], task[4], task[9]
             self.runs.append((f, a, kind))
             c = self.outcome(f, a)
-            yield {"frequency": f, "amplitude": a, "kind": kind, "class": c, "status": "failed" if c == "failed" else "completed",
-                   "message": "prescribed"}  # fmt: skip
+            yield i, {"frequency": f, "amplitude": a, "kind": kind, "class": c,
+                      "status": "failed" if c == "failed" else "completed", "message": "prescribed"}  # fmt: skip
 
 
 def _map(outcome, amps=(5.0, 5.1, 5.2, 5.3, 5.4, 5.5, 5.6)):

@@ -16,7 +16,7 @@ from .excitation import Sine
 from .integrate import NUMERICS, simulate
 from .io import RunStore, make_progress
 from .model import preset
-from .sweep import SweepSpec, axis, frequency_amplitude_map, key, make_executor
+from .sweep import SweepSpec, axis, frequency_amplitude_maps, key, make_executor
 
 #: the unstated modelling choices compared in Fig. 4
 VARIANTS = {
@@ -35,30 +35,52 @@ def run_stored(
     maps the stored rows by ``row_key(row)``; ``key_fields``: the columns
     that identify a run in the store.
     """
+
+    def run_one(executor, caches, on_result, add_total):
+        return [run(executor, caches[0], lambda row: on_result(0, row), add_total)]
+
+    return run_stored_many([inputs], [out], key_fields, row_key, run_one, scheduler, workers, overwrite, progress, label)[0]
+
+
+def run_stored_many(
+    inputs, outs, key_fields, row_key, run, scheduler=None, workers=None, overwrite=False, progress=None, label="maps",
+):  # fmt: skip
+    """Several sweeps run together, each with its store: ``inputs[i]`` and ``outs[i]`` (``None``: not stored).
+
+    ``run(executor, caches, on_result, add_total)`` does the sweeps and
+    returns their results; ``caches[i]`` maps the stored rows of sweep
+    ``i`` by ``row_key(row)``; ``on_result(i, row)`` stores a new row of
+    sweep ``i``.  One progress bar (``label``) counts the runs of all.
+    """
     progress = progress or make_progress(quiet=True)
-    # the runs of a store come from one revision of the integrator: another one's are not resumed
-    inputs = {**inputs, "numerics": NUMERICS}
     # an executor passed in belongs to the caller (it may serve several sweeps): it is not closed here
     own = not hasattr(scheduler, "map_unordered")
     executor = make_executor(scheduler, workers)
+    stores: list = []
     try:
-        store = RunStore(out, inputs, overwrite=overwrite, key_fields=key_fields) if out is not None else None
+        for inp, out in zip(inputs, outs, strict=True):
+            # the runs of a store come from one revision of the integrator: another one's are not resumed
+            inp = {**inp, "numerics": NUMERICS}
+            stores.append(RunStore(out, inp, overwrite=overwrite, key_fields=key_fields) if out is not None else None)
+        caches = [{row_key(r): r for r in store.load()} if store else {} for store in stores]
     except Exception:
+        for store in stores:
+            if store is not None:
+                store.close()
         if own:
             executor.close()
         raise
-    cache = {row_key(r): r for r in store.load()} if store else {}
 
-    def on_result(row):
-        if store is not None:
-            store.append(row)
+    def on_result(i, row):
+        if stores[i] is not None:
+            stores[i].append(row)
         progress.advance()
 
     executor.start()
     progress.start(label)
     outcome = "failed"
     try:
-        result = run(executor, cache, on_result, progress.add_total)
+        result = run(executor, caches, on_result, progress.add_total)
         outcome = "done"
         return result
     except KeyboardInterrupt:
@@ -69,15 +91,21 @@ def run_stored(
         if own or outcome != "done":
             executor.close(abort=outcome != "done")
         progress.stop(outcome)
-        if store is not None:
-            store.close()
+        for store in stores:
+            if store is not None:
+                store.close()
 
 
 def run_map(spec: SweepSpec, out=None, scheduler=None, workers=None, overwrite=False, progress=None, label="map"):
     """Run a map, appending each finished run to ``out`` and resuming from it."""
-    return run_stored(
-        spec.inputs(), out, ("frequency", "amplitude"), lambda r: key(r["frequency"], r["amplitude"]),
-        lambda *a: frequency_amplitude_map(spec, *a), scheduler, workers, overwrite, progress, label,
+    return run_maps([spec], [out], scheduler, workers, overwrite, progress, label)[0]
+
+
+def run_maps(specs, outs, scheduler=None, workers=None, overwrite=False, progress=None, label="maps"):
+    """Run several maps together (:func:`~rockslide.sweep.grid.frequency_amplitude_maps`), each stored in ``outs[i]``."""
+    return run_stored_many(
+        [spec.inputs() for spec in specs], outs, ("frequency", "amplitude"), lambda r: key(r["frequency"], r["amplitude"]),
+        lambda *a: frequency_amplitude_maps(specs, *a), scheduler, workers, overwrite, progress, label,
     )  # fmt: skip
 
 
@@ -158,7 +186,6 @@ def reproduce(out="rockslide-study", quick=False, scheduler=None, workers=None, 
     timings["direct runs (Figs. 5-10)"] = time.perf_counter() - t0
     for (slide, f), r in runs.items():
         r.to_csv(data / f"run-{'slide' if slide else 'no-slide'}-{f:g}Hz.csv")
-    maps = {}
     specs = study_specs(quick)
     # one executor for every map: its workers start once
     executor = make_executor(scheduler, workers)
@@ -168,13 +195,15 @@ def reproduce(out="rockslide-study", quick=False, scheduler=None, workers=None, 
         executor.start()
         drawing = threading.Thread(target=_prepare_drawing, daemon=True)
         drawing.start()
-        for (variant, slide), spec in specs.items():
-            t1 = time.perf_counter()
-            name = f"{variant}-{'slide' if slide else 'no-slide'}"
-            maps[(variant, slide)] = run_map(
-                spec, data / f"map-{name}.parquet", executor, workers, overwrite, progress, label=f"map {name}"
-            )
-            timings[f"sweep {name}"] = time.perf_counter() - t1
+        # the maps together: the workers go from one map's runs to the next without waiting
+        t1 = time.perf_counter()
+        names = [f"{variant}-{'slide' if slide else 'no-slide'}" for variant, slide in specs]
+        done = run_maps(
+            list(specs.values()), [data / f"map-{name}.parquet" for name in names], executor, workers, overwrite, progress,
+            label=f"{len(specs)} maps",
+        )  # fmt: skip
+        maps = dict(zip(specs, done, strict=True))
+        timings[f"sweeps ({len(specs)} maps, {sum(len(m.rows) for m in done)} runs)"] = time.perf_counter() - t1
     finally:
         if executor is not scheduler:
             executor.close()

@@ -258,31 +258,71 @@ def frequency_amplitude_map(spec: SweepSpec, executor=None, cache: dict | None =
 
     ``executor``: an object with ``map_unordered(fn, tasks)`` (default: one
     process).  ``cache``: rows already done, by :func:`key`; they are not run
-    again.  ``on_result(row)`` is called as each new run completes and
-    ``on_total(n)`` when ``n`` more runs are scheduled.
+    again (the new rows are added to it).  ``on_result(row)`` is called as
+    each new run completes and ``on_total(n)`` when ``n`` more runs are
+    scheduled.
+    """
+    caches = None if cache is None else [cache]
+    each = None if on_result is None else (lambda _, row: on_result(row))
+    return frequency_amplitude_maps([spec], executor, caches, each, on_total)[0]
+
+
+def run_indexed(item: tuple) -> tuple:
+    """``(i, run_point(task))`` for ``item = (i, task)``: a run that names the map it belongs to."""
+    i, task = item
+    return i, run_point(task)
+
+
+def frequency_amplitude_maps(specs, executor=None, caches=None, on_result=None, on_total=None) -> list:
+    """Run (or complete) several maps together; returns their :class:`MapResult` in order.
+
+    As :func:`frequency_amplitude_map`, with one cache per map (``caches``)
+    and ``on_result(i, row)`` for a new run of map ``i``.  The runs of all
+    the maps go to the executor in two rounds, the grids and then the
+    threshold scans: the workers stay busy from one map to the next (a
+    round waits for its last run).
     """
     from .executors import SerialExecutor
 
+    specs = list(specs)
     executor = executor or SerialExecutor()
-    cache = {} if cache is None else cache
+    caches = [{} for _ in specs] if caches is None else caches
 
     def run(points):
-        todo, seen = [], set()
-        for f, a, kind in points:
-            k = key(f, a)
-            if k not in cache and k not in seen:
-                seen.add(k)
-                todo.append(spec.task(k[0], k[1], kind))
+        """Run ``points[i]`` (``(f, a, kind)``) of each map ``i`` not in its cache."""
+        todo = []
+        for i, (spec, cache) in enumerate(zip(specs, caches, strict=True)):
+            seen = set()
+            for f, a, kind in points[i]:
+                k = key(f, a)
+                if k not in cache and k not in seen:
+                    seen.add(k)
+                    todo.append((i, spec.task(k[0], k[1], kind)))
         if on_total and todo:
             on_total(len(todo))
-        for row in executor.map_unordered(run_point, todo):
-            cache[key(row["frequency"], row["amplitude"])] = row
+        for i, row in executor.map_unordered(run_indexed, todo):
+            caches[i][key(row["frequency"], row["amplitude"])] = row
             if on_result:
-                on_result(row)
+                on_result(i, row)
 
-    run([(f, a, "grid") for f in spec.frequencies for a in spec.amplitudes])
+    run([[(f, a, "grid") for f in spec.frequencies for a in spec.amplitudes] for spec in specs])
+    plans = [_scan_plan(spec, cache) for spec, cache in zip(specs, caches, strict=True)]
+    # the grid interval where a class first appears, scanned at the tolerance step
+    # (all intervals of all maps in one round): the lowest amplitude at which it is
+    # seen, and whether it changes again inside (outcomes need not be monotone in the
+    # amplitude, and a bisection could step over the first one)
+    run([[(f, a, "refine") for (f, _), (pts, _) in scans.items() for a in pts] for _, scans in plans])
+    return [_map_result(spec, cache, *plan) for spec, cache, plan in zip(specs, caches, plans, strict=True)]
+
+
+def _scan_plan(spec: SweepSpec, cache: dict):
+    """From a map's grid runs: per frequency the grid thresholds and islands, and the intervals to scan.
+
+    Returns ``(result, scans)``: ``result[f]`` the frequency's entries so far,
+    ``scans[(f, which)] = (amplitudes to run, predicate)``.
+    """
     amps = spec.amplitudes
-    scans = {}  # (f, which) -> (points between two grid amplitudes, predicate)
+    scans = {}
     result = {}
     for f in spec.frequencies:
         rows = [cache[key(f, a)] for a in amps]
@@ -295,11 +335,11 @@ def frequency_amplitude_map(spec: SweepSpec, executor=None, cache: dict | None =
                 scans[(f, which)] = (scan_points(amps[i - 1], amps[i], spec.tol), pred)
         res["islands"] = _islands(rows, amps)
         result[f] = res
-    # the grid interval where a class first appears, scanned at the tolerance step
-    # (all intervals in one round): the lowest amplitude at which it is seen, and
-    # whether it changes again inside (outcomes need not be monotone in the
-    # amplitude, and a bisection could step over the first one)
-    run([(f, a, "refine") for (f, _), (points, _) in scans.items() for a in points])
+    return result, scans
+
+
+def _map_result(spec: SweepSpec, cache: dict, result: dict, scans: dict) -> MapResult:
+    """The map once its scans are run: thresholds from the scans, mixed bands from every run of a frequency."""
     for (f, which), (points, pred) in scans.items():
         for a in points:
             if pred(cache[key(f, a)]):
