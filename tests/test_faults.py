@@ -251,3 +251,37 @@ def test_a_scheduler_that_never_answers_is_a_clean_error_within_the_timeout(tmp_
     assert "Traceback" not in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
     assert "--scheduler" in proc.stderr or "scheduler" in proc.stderr
     assert not (tmp_path / "x.parquet").exists()
+
+
+def test_a_pool_found_broken_when_a_chunk_is_sent_is_replaced_and_every_task_run_once():
+    # the pool breaks between two chunks (a worker died): the chunk being sent goes to the next pool
+    from concurrent.futures.process import BrokenProcessPool
+
+    from rockslide.sweep import LocalExecutor
+
+    class BreaksOnce:
+        """A pool whose third submit finds it broken, as after a worker's death."""
+
+        def __init__(self, pool):
+            self.pool, self.sent, self._processes = pool, 0, pool._processes
+
+        def submit(self, *args):
+            self.sent += 1
+            if self.sent == 3:
+                raise BrokenProcessPool("a child process terminated abruptly")
+            return self.pool.submit(*args)
+
+        def shutdown(self, **kw):
+            self.pool.shutdown(**kw)
+
+    ex = LocalExecutor(2)
+    ex.start()
+    flaky = ex._pool = BreaksOnce(ex._pool)
+    tasks = list(range(-200, 0))
+    try:
+        rows = list(ex.map_unordered(abs, tasks))
+        replaced = ex._pool is not None and ex._pool is not flaky
+    finally:
+        ex.close()
+    assert flaky.sent == 3 and replaced  # the broken pool was left for a new one
+    assert sorted(rows) == sorted(abs(t) for t in tasks)  # each task once: none lost, none twice

@@ -154,7 +154,12 @@ class LocalExecutor:
             while (queue and not broken) or pending:
                 while queue and not broken and len(pending) < 4 * self.workers:
                     i = queue.popleft()
-                    pending[pool.submit(run_batch, fn, chunks[i])] = i
+                    try:
+                        pending[pool.submit(run_batch, fn, chunks[i])] = i
+                    except BrokenProcessPool:
+                        # a worker died since the last chunk was sent: this one is run by the next pool
+                        broken = True
+                        queue.appendleft(i)
                 done, _ = wait(pending, return_when=FIRST_COMPLETED)
                 for fut in done:
                     i = pending.pop(fut)
