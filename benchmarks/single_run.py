@@ -1,7 +1,8 @@
 """Wall time of one run, after compilation: the cases of the performance targets.
 
-Prints a table: the median over repeats for the adaptive method, one run
-for rk4 at 1e-6 s (the paper's method; ten million steps per 10 s).
+Prints a table: the median and the fastest over repeats for the adaptive
+method (a virtual machine's speed drifts: the fastest shows the code's
+own), one run for rk4 at 1e-6 s (the paper's method; ten million steps per 10 s).
 Cases: ``nozaki2009`` with and without slide and ``housner-block``, 10 s of
 11 m/s^2 at 1.2 Hz; ``housner-block`` for 40 s under the shipped
 synthetic soft-soil record scaled to a PGA of 0.6 g (30 s of record and 10 s
@@ -29,7 +30,7 @@ def timed(model, exc, duration, method, repeats, **kw):
         t0 = time.perf_counter()
         res = rs.simulate(model, exc, duration, method=method, save_dt=-1, **kw)
         times.append(time.perf_counter() - t0)
-    return statistics.median(times), res
+    return statistics.median(times), min(times), res
 
 
 def main():
@@ -47,23 +48,23 @@ def main():
     ]
     rows = []
     for name, model, exc, duration in cases:
-        t, res = timed(model, exc, duration, "adaptive", args.repeats)
-        rows.append((name, "adaptive", args.repeats, t, res))
+        t, t_min, res = timed(model, exc, duration, "adaptive", args.repeats)
+        rows.append((name, "adaptive", args.repeats, t, t_min, res))
     # the fixed-step runs after all adaptive ones: their ten million steps leave the
     # process slower for a while (measured: the next short run took 70 % longer)
     for name, model, exc, duration in cases:
         if not args.skip_rk4 and name.startswith("nozaki"):
-            t, res = timed(model, exc, duration, "rk4", 1, dt=1e-6)
+            t, t_min, res = timed(model, exc, duration, "rk4", 1, dt=1e-6)
             at = next(i for i, r in enumerate(rows) if r[0] == name)
-            rows.insert(at + 1, (name, "rk4 1e-6 s", 1, t, res))
+            rows.insert(at + 1, (name, "rk4 1e-6 s", 1, t, t_min, res))
     print(
-        f"| {'case':<21} | {'method':<10} | {'runs':>4} | {'median [ms]':>11} | {'steps':>8} | {'events':>6} | {'status':<10} | {'t_end [s]':>9} |"
+        f"| {'case':<21} | {'method':<10} | {'runs':>4} | {'median [ms]':>11} | {'min [ms]':>9} | {'steps':>8} | {'events':>6} | {'status':<10} | {'t_end [s]':>9} |"
     )
-    print(f"|{'-' * 23}|{'-' * 12}|{'-' * 5}:|{'-' * 12}:|{'-' * 9}:|{'-' * 7}:|{'-' * 12}|{'-' * 10}:|")
-    for name, method, n, t, res in rows:
+    print(f"|{'-' * 23}|{'-' * 12}|{'-' * 5}:|{'-' * 12}:|{'-' * 10}:|{'-' * 9}:|{'-' * 7}:|{'-' * 12}|{'-' * 10}:|")
+    for name, method, n, t, t_min, res in rows:
         s = res.summary()
         print(
-            f"| {name:<21} | {method:<10} | {n:>4} | {t * 1e3:>11.2f} | {s['n_steps']:>8} | {len(res.events):>6} | {s['status']:<10} | {s['t_end']:>9.4f} |"
+            f"| {name:<21} | {method:<10} | {n:>4} | {t * 1e3:>11.2f} | {t_min * 1e3:>9.2f} | {s['n_steps']:>8} | {len(res.events):>6} | {s['status']:<10} | {s['t_end']:>9.4f} |"
         )
 
 
