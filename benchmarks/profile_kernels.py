@@ -129,6 +129,8 @@ def main():
             group = "other"
         groups[group] += share
         rows.append((share, group, sym))
+    if not rows:
+        sys.exit("perf recorded no samples (is /proc/sys/kernel/perf_event_paranoid above 1? run as root or lower it)")
     print(f"{args.runs} runs of the {args.case} case, 10 s of 11 m/s^2 at 1.2 Hz: {wall / args.runs * 1e3:.3f} ms a run")
     print()
     print(f"| {'share':>6} | {'where':<22} | function |")
