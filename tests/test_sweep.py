@@ -123,9 +123,8 @@ def test_maps_run_together_equal_maps_run_alone_each_in_its_store(tmp_path):
         df = pd.read_parquet(out)
         assert len(df) == len(alone.rows) and set(df["model_slide"]) == {spec.slide}
     # the slide and no-slide models part somewhere on this line, or the test shows nothing
-    assert [r["class"] for r in together[0].rows] != [r["class"] for r in together[1].rows] or together[0].thresholds != together[
-        1
-    ].thresholds
+    classes = [[r["class"] for r in res.rows] for res in together]
+    assert classes[0] != classes[1] or together[0].thresholds != together[1].thresholds
 
 
 def test_store_refuses_other_inputs_unless_overwrite(tmp_path):

@@ -362,17 +362,18 @@ class _Run:
     def flush_log(self):
         """The compiled loop's event rows as :class:`Event` objects."""
         n = int(self.lg.pos[0])
-        # a site index of -1 (no site) reads the last name, None
-        names = [self.site_name(k) for k in range(NSITE)] + [None]
+        names = [self.site_name(k) for k in range(NSITE)]
         kinds, make, append = lp.KINDS, Event._make, self.events.append
         # (one conversion to Python floats for all rows: a float() per field costs more
-        # than the run's events; the fields in Event's order, without its keywords)
-        for t, kind, k, w0, w1, pn, pt, lost, regime in self.lg.buf[:n, : lp.LG_WIDTH].tolist():
+        # than the run's events; the columns in the order of loop.LG_T .. LG_REGIME,
+        # the fields in Event's order, without its keywords)
+        for t, kind, k, w0, w1, pn, pt, lost, regime in self.lg.buf[:n].tolist():
             kind = kinds[int(kind)]
+            site = names[int(k)] if k >= 0 else None
             if kind == "impact":
-                append(make((t, kind, names[int(k)], w0, w1, (pn, pt), lost, "slide" if regime == REG_SLIDE else "stick")))
+                append(make((t, kind, site, w0, w1, (pn, pt), lost, "slide" if regime == REG_SLIDE else "stick")))
             else:
-                append(make((t, kind, names[int(k)], None, None, None, None, None)))
+                append(make((t, kind, site, None, None, None, None, None)))
         self.lg.pos[0] = 0
 
     # --- the reference loop --------------------------------------------------------
