@@ -15,6 +15,8 @@ linux = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="helpers
 def pid_file(tmp_path, monkeypatch):
     path = tmp_path / "helper.pid"
     monkeypatch.setattr(cache, "HELPER_PID", path)
+    monkeypatch.setattr(cache, "CLAIMS", tmp_path / "claims")
+    monkeypatch.setattr(cache, "claims_folder", None)
     return path
 
 
@@ -42,7 +44,7 @@ def test_no_helper_when_asked_for_none_or_one_core(monkeypatch, pid_file):
     monkeypatch.setenv("ROCKSLIDE_COMPILE_HELPER", "1")
     monkeypatch.setattr(cache.os, "cpu_count", lambda: 1)
     cache._start_compile_helper()
-    assert started == [] and not pid_file.exists()
+    assert started == [] and not pid_file.exists() and cache.claims_folder is None
     monkeypatch.setattr(cache.os, "cpu_count", lambda: 2)
     cache._start_compile_helper()
     ((args, kwargs),) = started
@@ -51,6 +53,9 @@ def test_no_helper_when_asked_for_none_or_one_core(monkeypatch, pid_file):
     assert kwargs["env"]["ROCKSLIDE_COMPILE_HELPER"] == "0"
     assert kwargs["env"]["PYTHONPATH"].split(":")[0] == str(cache.ROOT.parent)
     assert pid_file.read_text() == "424242"
+    # both processes claim the kernels they compile, in one folder
+    assert kwargs["env"]["ROCKSLIDE_CLAIMS"] == str(cache.CLAIMS) and cache.claims_folder == cache.CLAIMS
+    assert cache.CLAIMS.is_dir()
     # one at a time: a second start while the first is starting starts nothing
     cache._start_compile_helper()
     assert len(started) == 1

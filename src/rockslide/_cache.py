@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -24,6 +25,10 @@ STAMP = ROOT / "__pycache__" / "rockslide-kernels.stamp"
 HELPER_PID = ROOT / "__pycache__" / "rockslide-helper.pid"
 #: a helper's process id file younger than this (s) is taken as a helper being started
 HELPER_STARTING = 5.0
+#: where the package's process and its helper claim the kernels they compile (:mod:`rockslide._claims`)
+CLAIMS = ROOT / "__pycache__" / "rockslide-claims"
+#: the claims this process takes part in: set in both processes of a first compilation, else None
+claims_folder: Path | None = Path(os.environ["ROCKSLIDE_CLAIMS"]) if os.environ.get("ROCKSLIDE_CLAIMS") else None
 
 
 def _fingerprint() -> str:
@@ -44,6 +49,7 @@ def ensure_fresh_cache() -> None:
         for pattern in ("*.nbi", "*.nbc"):
             for f in ROOT.rglob(pattern):
                 f.unlink(missing_ok=True)
+        shutil.rmtree(CLAIMS, ignore_errors=True)
         STAMP.parent.mkdir(exist_ok=True)
         STAMP.write_text(fp)
     except OSError:
@@ -94,6 +100,7 @@ def _start_compile_helper() -> None:
 
     On Linux only, where a helper can be recognised and stopped; one at a time.
     """
+    global claims_folder
     if os.environ.get("ROCKSLIDE_COMPILE_HELPER", "1") == "0" or (os.cpu_count() or 1) < 2:
         return
     if not sys.platform.startswith("linux"):
@@ -114,15 +121,17 @@ def _start_compile_helper() -> None:
             return
     except OSError:
         return
-    # it starts no helper of its own, and imports this very package
+    # it starts no helper of its own, imports this very package and claims what it compiles
     path = os.pathsep.join(p for p in (str(ROOT.parent), os.environ.get("PYTHONPATH", "")) if p)
-    env = dict(os.environ, ROCKSLIDE_COMPILE_HELPER="0", PYTHONPATH=path)
+    env = dict(os.environ, ROCKSLIDE_COMPILE_HELPER="0", PYTHONPATH=path, ROCKSLIDE_CLAIMS=str(CLAIMS))
     try:
+        CLAIMS.mkdir(exist_ok=True)
         proc = subprocess.Popen(
             [sys.executable, "-m", "rockslide._compile_helper"], env=env, stdin=subprocess.DEVNULL,
             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True,
         )  # fmt: skip
         os.write(fd, str(proc.pid).encode())
+        claims_folder = CLAIMS
     except OSError:
         HELPER_PID.unlink(missing_ok=True)  # no second process: the first run compiles everything itself
     finally:

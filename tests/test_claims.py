@@ -1,0 +1,136 @@
+"""Claims on kernels: two processes compiling afresh compile each kernel once between them."""
+
+import os
+import subprocess
+import sys
+import threading
+import time
+
+import numba
+import pytest
+
+import rockslide._claims as claims
+
+SIG = (numba.float64, numba.int64)
+
+
+class FakeCache:
+    """A Numba cache that holds what is saved in it (by signature)."""
+
+    def __init__(self):
+        self.saved = {}
+
+    def load_overload(self, sig, target_context):
+        return self.saved.get(str(sig))
+
+    def save_overload(self, sig, data):
+        self.saved[str(sig)] = data
+
+
+@pytest.fixture
+def claimed(tmp_path):
+    inner = FakeCache()
+    yield inner, claims.ClaimedCache(inner, "pkg.kernel", tmp_path), tmp_path
+    claims._release_all()
+
+
+def _claim_file(folder):
+    (path,) = folder.iterdir()
+    return path
+
+
+@pytest.fixture
+def other_process():
+    proc = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    yield proc
+    proc.kill()
+    proc.wait()
+
+
+def test_a_miss_is_claimed_until_the_kernel_is_saved(claimed):
+    inner, cache, folder = claimed
+    assert cache.load_overload(SIG, None) is None  # compile it here
+    assert _claim_file(folder).read_text() == str(os.getpid())
+    cache.save_overload(SIG, "compiled")
+    assert list(folder.iterdir()) == [] and inner.saved == {str(SIG): "compiled"}
+    assert cache.load_overload(SIG, None) == "compiled"  # a hit claims nothing
+    assert list(folder.iterdir()) == []
+
+
+def test_a_kernel_claimed_by_a_running_process_is_waited_for_and_loaded(claimed, other_process):
+    inner, cache, folder = claimed
+    assert cache.load_overload(SIG, None) is None
+    path = _claim_file(folder)
+    claims._release_all()
+    path.write_text(str(other_process.pid))  # the other process claims it
+
+    def other_saves():
+        time.sleep(0.3)
+        inner.save_overload(SIG, "compiled there")
+        path.unlink()
+
+    t = threading.Thread(target=other_saves)
+    t0 = time.monotonic()
+    t.start()
+    assert cache.load_overload(SIG, None) == "compiled there"
+    waited = time.monotonic() - t0
+    t.join()
+    assert 0.25 < waited < 5.0
+    assert list(folder.iterdir()) == []  # nothing claimed by this process
+
+
+def test_a_claim_whose_holder_has_gone_is_taken_over(claimed):
+    _, cache, folder = claimed
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    cache.load_overload(SIG, None)
+    path = _claim_file(folder)
+    claims._release_all()
+    path.write_text(str(dead.pid))
+    t0 = time.monotonic()
+    assert cache.load_overload(SIG, None) is None  # compile it here, at once
+    assert time.monotonic() - t0 < 1.0
+    assert path.read_text() == str(os.getpid())
+
+
+def test_no_wait_lasts_past_the_limit(claimed, other_process, monkeypatch):
+    _, cache, folder = claimed
+    monkeypatch.setattr(claims, "WAIT_LIMIT", 0.2)
+    cache.load_overload(SIG, None)
+    path = _claim_file(folder)
+    claims._release_all()
+    path.write_text(str(other_process.pid))  # held, and never released
+    t0 = time.monotonic()
+    assert cache.load_overload(SIG, None) is None
+    assert 0.2 <= time.monotonic() - t0 < 2.0
+    assert path.read_text() == str(other_process.pid)  # still the other's
+
+
+@pytest.fixture
+def numba_cache(tmp_path, monkeypatch):
+    monkeypatch.setattr(numba.config, "CACHE_DIR", str(tmp_path / "numba"))
+    claims_dir = tmp_path / "claims"
+    claims_dir.mkdir()
+    return claims_dir
+
+
+def test_a_kernel_that_fails_to_compile_gives_its_claim_back(numba_cache):
+    def bad(x):
+        return x.no_such_attribute
+
+    disp = numba.njit(cache=True)(bad)
+    claims.claim_misses(disp, numba_cache)
+    with pytest.raises(numba.TypingError):
+        disp(1.0)
+    assert list(numba_cache.iterdir()) == []
+
+
+def test_a_claimed_kernel_compiles_and_runs_as_without_claims(numba_cache):
+    def twice(x):
+        return 2.0 * x
+
+    disp = numba.njit(cache=True)(twice)
+    claims.claim_misses(disp, numba_cache)
+    assert disp(1.5) == 3.0
+    assert list(numba_cache.iterdir()) == []  # claimed, saved, released
+    assert disp.stats.cache_misses[(numba.float64,)] == 1
