@@ -265,7 +265,9 @@ def lever_x(wk, k):
     return wk.J[k, 1, J_Q + 2]
 
 
-@njit(cache=True, inline="always", _nrt=False)
+# a call, not inlined: the rocking states take pivot_rates, and inlining this too into the
+# rates would cost a first compilation some 3 s for no measurable speed
+@njit(cache=True, _nrt=False)
 def solve_rates(cs, sig, feat, y, aX, aY, P, S, ydot, lam, wk):
     """``q''``, ``s''`` and the contact forces of a state with closed sites (not seated).
 
