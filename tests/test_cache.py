@@ -86,3 +86,21 @@ def test_a_fresh_stamp_starts_no_helper(monkeypatch, pid_file):
     monkeypatch.setattr(cache.subprocess, "Popen", _fake_popen(started))
     cache.ensure_fresh_cache()  # the stamp matches the sources: nothing is cleared or started
     assert started == [] and not pid_file.exists()
+
+
+def test_the_helper_compiles_the_stepping_kernels_for_the_types_the_reference_loop_calls_them_with():
+    # in a process of its own: the kernels' signatures there are those it loaded or compiled
+    code = (
+        "import numba, rockslide as rs\n"
+        "from rockslide.integrate import kernel as kn\n"
+        "from rockslide.integrate.hybrid import _make_run\n"
+        "m, e = rs.preset('nozaki2009', slide=True), rs.Sine(11.0, 1.2)\n"
+        "run = _make_run(m, e, 1.0, 'adaptive', None, None, None, None, 0.01, 1e-6, 1e-12, 'python', None, None, None, False)\n"
+        "for k, args in run.stepping_calls():\n"
+        "    k.compile(tuple(numba.typeof(a) for a in args))\n"
+        "rs.simulate(m, e, 3.0, engine='python')\n"
+        "print(len(kn.advance.signatures), len(kn.locate_first.signatures))\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.split() == ["1", "1"]  # the run's calls found the kernels compiled for them

@@ -1,28 +1,39 @@
-"""The first compilation on two cores: a second process compiles what the first run needs last.
+"""The first compilation on two cores: a second process compiles the kernels that head the longest chain.
 
 :func:`rockslide._cache.ensure_fresh_cache` starts this module (``python -m
-rockslide._compile_helper``) when it has cleared the on-disk cache.  The
-compiled hybrid loop is compiled front to back: the switch, the impact laws
-and the choice of the next state first, the stepping and event kernels
-(``advance``, ``locate_first``) and the series' forces last.  The reference
-loop (``engine="python"``) calls those first, so this process, running one
-short reference run, compiles them while the first run compiles the rest;
-through Numba's on-disk cache the first run then loads them instead of
-compiling them again.  Nothing here is needed for correctness: a run that
-finds them not yet cached compiles them itself.  A process that clears the
-cache again (the sources changed) first ends a helper still running, which
-would otherwise save kernels of the old sources.
+rockslide._compile_helper``) when it has cleared the on-disk cache.  Numba
+compiles a kernel's callees before the kernel, so the compiled hybrid loop
+waits on its longest chain of callees: the rates, the stepping kernel
+``advance`` and the event kernels (``locate_first`` and the event values).
+This process compiles that chain first (``advance`` and ``locate_first``
+for the types of the reference loop's calls, which the compiled loop's
+calls share), then runs one short reference run (``engine="python"``),
+while the package's process compiles the impact laws and the switches.
+Each kernel is compiled by one of the two (:mod:`rockslide._claims`), and
+loaded by the other from Numba's on-disk cache.  Nothing here is needed
+for correctness: a run that finds a kernel not yet cached compiles it
+itself.  A process that clears the cache again (the sources changed)
+first ends a helper still running, which would otherwise save kernels of
+the old sources.
 """
 
 from __future__ import annotations
 
 
 def main() -> None:
+    import numba
+
     from . import Sine, preset, simulate
     from ._cache import helper_done
+    from .integrate.hybrid import _make_run
 
     try:
-        simulate(preset("nozaki2009"), Sine(11.0, 1.2), 1.0, engine="python")
+        model, exc = preset("nozaki2009"), Sine(11.0, 1.2)
+        # (any valid run: only the types of its arguments matter here)
+        run = _make_run(model, exc, 1.0, "adaptive", None, None, None, None, 0.01, 1e-6, 1e-12, "python", None, None, None, False)
+        for kernel, args in run.stepping_calls():
+            kernel.compile(tuple(numba.typeof(a) for a in args))
+        simulate(model, exc, 1.0, engine="python")
     finally:
         helper_done()
 

@@ -115,6 +115,7 @@ class _Run:
         self.start_beyond: int | None = None
         self.guard = guard if guard is not None else Guard.make(fixed_steps=fixed_steps(duration, solver.dt))
         self.model = model
+        self.exc = exc
         self.P, self.S = model.pack(rocking_angle)
         # (a callable excitation is sampled when packed: simulate packs it once)
         self.exc_pack = exc.pack(duration) if exc_pack is None else exc_pack
@@ -377,6 +378,28 @@ class _Run:
         self.lg.pos[0] = 0
 
     # --- the reference loop --------------------------------------------------------
+    def _advance_args(self, y, t, h, con, br, sc):
+        return y, t, self.duration, h, con, self.P, self.S, self.frc, self.tab, self.ctl, self.rec_step, br, sc
+
+    def _locate_args(self, br, con, sc, y_e):
+        return br, con, self.P, self.S, self.frc, self.xtol, self.stats, sc, y_e
+
+    def stepping_calls(self):
+        """The reference loop's calls of ``advance`` and ``locate_first`` as ``(kernel, arguments)``, not made.
+
+        Arguments of the types of every such call (from the seated body at
+        rest): the compile helper (:mod:`rockslide._compile_helper`) compiles
+        the two kernels for them first.
+        """
+        st = ContactState.seated()
+        br, sc = kn.new_bracket(self.tab, self.ctl.n_sub), kn.new_scratch(self.tab, self.ctl.n_sub)
+        con = kn.Contact(st.cs, st.sig, st.feat, self.enabled, np.zeros(NEV, dtype=np.bool_), self.touch_arm)
+        y = self.model.rest_state()
+        return [
+            (kn.advance, self._advance_args(y, 0.0, self.solver.first_step(), con, br, sc)),
+            (kn.locate_first, self._locate_args(br, con, sc, np.empty(NY))),
+        ]
+
     def _run_reference(self, y, st: ContactState):
         br = kn.new_bracket(self.tab, self.ctl.n_sub)
         sc = kn.new_scratch(self.tab, self.ctl.n_sub)
@@ -406,7 +429,7 @@ class _Run:
                 event_budget = self.guard.event_budget(events)
             self.set_enabled(st)
             con = kn.Contact(st.cs, st.sig, st.feat, self.enabled, armed, self.touch_arm)
-            code, t, h = kn.advance(y, t, self.duration, h, con, self.P, self.S, self.frc, self.tab, self.ctl, self.rec_step, br, sc)
+            code, t, h = kn.advance(*self._advance_args(y, t, h, con, br, sc))
             self.t_now = t
             if code == kn.REACHED_END:
                 break
@@ -426,7 +449,7 @@ class _Run:
                 break
             # EVENT: the first root in the bracket and the state there
             y_e = np.empty(NY)
-            k, t_e = kn.locate_first(br, con, self.P, self.S, self.frc, self.xtol, self.stats, sc, y_e)
+            k, t_e = kn.locate_first(*self._locate_args(br, con, sc, y_e))
             events += 1
             self.y_last = y_e
             t = t_e
@@ -652,6 +675,39 @@ def _solver_from(method, rtol, dt, solver, breaks, duration) -> ExplicitRK:
     raise ParameterError("method", method, "'adaptive' or 'rk4'")
 
 
+def _make_run(
+    model, excitation, duration, method, rtol, dt, solver, save_dt, rocking_angle, omega_rest, xtol, engine,
+    max_steps, max_events, max_wall, overturned_start,
+) -> _Run:  # fmt: skip
+    """The run :func:`simulate` makes of its arguments (checked here), not yet run."""
+    duration = check_positive("duration", duration)
+    exc = as_excitation(excitation)
+    check_positive("rocking_angle", rocking_angle)
+    check_positive("xtol", xtol)
+    exc_pack = exc.pack(duration)
+    solver = _solver_from(method, rtol, dt, solver, exc_pack.breaks, duration)
+    n_fixed = fixed_steps(duration, solver.dt)
+    guard = Guard.make(max_steps, max_events, max_wall, n_fixed)
+    if n_fixed > guard.max_steps:
+        # refused at once rather than stopped by the guard after hours
+        raise ParameterError(
+            "dt", solver.dt, f"a step that covers {duration:g} s in at most max_steps = {guard.max_steps:,} steps "
+            f"(this one takes {n_fixed:.3g}; pass a larger max_steps to run it)",
+        )  # fmt: skip
+    if save_dt is None:
+        save_dt = SAVE_DT_ADAPTIVE if solver.adaptive else max(1e-4, solver.dt)
+    save_dt = float(save_dt)
+    compiled = model.impact.kernel() is not None
+    if engine is None:
+        engine = "compiled" if compiled else "python"
+    elif engine not in ENGINES:
+        raise ParameterError("engine", engine, "'compiled' or 'python'")
+    elif engine == "compiled" and not compiled:
+        raise ParameterError("engine", engine, f"'python' for the impact law {model.impact.spec()!r} (it has no compiled twin)")
+    run = _Run(model, exc, duration, solver, save_dt, rocking_angle, omega_rest, xtol, engine, exc_pack, guard, bool(overturned_start))
+    return run
+
+
 def simulate(
     model,
     excitation,
@@ -697,33 +753,12 @@ def simulate(
     ``overturned_start``: a ``theta0`` beyond the tipping angle is a run
     overturned at t = 0 (by default it is refused).
     """
-    duration = check_positive("duration", duration)
-    exc = as_excitation(excitation)
     theta0 = check_finite("theta0", theta0)
     omega0 = check_finite("omega0", omega0)
-    check_positive("rocking_angle", rocking_angle)
-    check_positive("xtol", xtol)
-    exc_pack = exc.pack(duration)
-    solver = _solver_from(method, rtol, dt, solver, exc_pack.breaks, duration)
-    n_fixed = fixed_steps(duration, solver.dt)
-    guard = Guard.make(max_steps, max_events, max_wall, n_fixed)
-    if n_fixed > guard.max_steps:
-        # refused at once rather than stopped by the guard after hours
-        raise ParameterError(
-            "dt", solver.dt, f"a step that covers {duration:g} s in at most max_steps = {guard.max_steps:,} steps "
-            f"(this one takes {n_fixed:.3g}; pass a larger max_steps to run it)",
-        )  # fmt: skip
-    if save_dt is None:
-        save_dt = SAVE_DT_ADAPTIVE if solver.adaptive else max(1e-4, solver.dt)
-    save_dt = float(save_dt)
-    compiled = model.impact.kernel() is not None
-    if engine is None:
-        engine = "compiled" if compiled else "python"
-    elif engine not in ENGINES:
-        raise ParameterError("engine", engine, "'compiled' or 'python'")
-    elif engine == "compiled" and not compiled:
-        raise ParameterError("engine", engine, f"'python' for the impact law {model.impact.spec()!r} (it has no compiled twin)")
-    run = _Run(model, exc, duration, solver, save_dt, rocking_angle, omega_rest, xtol, engine, exc_pack, guard, bool(overturned_start))
+    run = _make_run(
+        model, excitation, duration, method, rtol, dt, solver, save_dt, rocking_angle, omega_rest, xtol, engine,
+        max_steps, max_events, max_wall, overturned_start,
+    )  # fmt: skip
     status, message, t_end = run.run(theta0, omega0)
     rows = np.vstack(run.rows) if run.rows else np.zeros((0, kn.ROW_WIDTH))
     series = build_series(rows, model, run.P, run.S, run.exc_pack)
@@ -740,4 +775,4 @@ def simulate(
         "slip_distance": float(run.y_last[ISLIP]),
         "energy_residual": energy_residual(st),
     }
-    return Result(status, message, t_end, series, run.events, stats, model, exc, solver)
+    return Result(status, message, t_end, series, run.events, stats, model, run.exc, run.solver)
