@@ -2,6 +2,7 @@
 
 import json
 import math
+import pickle
 
 import numpy as np
 import pandas as pd
@@ -211,3 +212,18 @@ def test_augmented_system_and_the_integrator_share_one_solve_for_a_pulled_bilate
     assert f_n < 0.0 and f_t == pytest.approx(-m.mu * abs(f_n), rel=1e-9)
     assert moment_gap < 1e-9 * m.body.M * m.g
     np.testing.assert_allclose(sl.matrix @ sl.z, sl.rhs, atol=1e-6 * abs(sl.lam_n))
+
+
+def test_series_are_made_when_first_read_and_a_result_pickles_before_and_after():
+    res = rs.simulate(rs.preset("nozaki2009", slide=True), rs.Sine(11.0, 1.2), 2.0)
+    assert "series" not in res.__dict__  # a summary needs none
+    before = pickle.loads(pickle.dumps(res))
+    assert res.theta.shape == res.t.shape and len(res.t) > 100
+    assert "series" in res.__dict__
+    after = pickle.loads(pickle.dumps(res))
+    for other in (before, after):
+        assert other.series.keys() == res.series.keys()
+        for name, values in res.series.items():
+            np.testing.assert_array_equal(other.series[name], values)
+    with pytest.raises(AttributeError):
+        _ = res.no_such_series

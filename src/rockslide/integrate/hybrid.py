@@ -14,6 +14,7 @@ tests compare it with and the loop for impact laws written in Python.
 from __future__ import annotations
 
 import math
+from functools import partial
 
 import numpy as np
 
@@ -761,7 +762,7 @@ def simulate(
     )  # fmt: skip
     status, message, t_end = run.run(theta0, omega0)
     rows = np.vstack(run.rows) if run.rows else np.zeros((0, kn.ROW_WIDTH))
-    series = build_series(rows, model, run.P, run.S, run.exc_pack)
+    series = partial(build_series, rows, model, run.P, run.S, run.exc_pack)
     st = run.stats
     stats = {
         "max_abs_theta": st[kn.ST_MAX_THETA],

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import NamedTuple
 
 import numpy as np
@@ -125,14 +127,16 @@ class Result:
 
     ``status`` is ``"completed"``, ``"overturned"`` or ``"failed"``;
     ``success`` is true unless the integration failed.  Time series are
-    arrays in :attr:`series` (and attributes of the same name); the event
-    log is :attr:`events`.
+    arrays in :attr:`series` (and attributes of the same name), made from
+    the saved states when first read (``make_series``: most runs of a
+    sweep or a summary never read them, and they cost about a third of a
+    run); the event log is :attr:`events`.
     """
 
     status: str
     message: str
     t_end: float
-    series: dict
+    make_series: Callable[[], dict] = field(repr=False)
     events: list
     stats: dict
     model: object = field(repr=False, default=None)
@@ -143,8 +147,15 @@ class Result:
     def success(self) -> bool:
         return self.status != "failed"
 
+    @cached_property
+    def series(self) -> dict:
+        return self.make_series()
+
     def __getattr__(self, name):
-        series = self.__dict__.get("series", {})
+        # (only the names of series: nothing else, so that a half-made object, as in unpickling, raises)
+        if name.startswith("_") or "make_series" not in self.__dict__:
+            raise AttributeError(name)
+        series = self.series
         if name in series:
             return series[name]
         raise AttributeError(name)
