@@ -227,3 +227,12 @@ def test_series_are_made_when_first_read_and_a_result_pickles_before_and_after()
             np.testing.assert_array_equal(other.series[name], values)
     with pytest.raises(AttributeError):
         _ = res.no_such_series
+
+
+def test_a_result_made_with_its_series_keeps_them_and_refuses_what_makes_none():
+    made = rs.simulate(rs.preset("housner-block"), rs.Sine(11.0, 1.2), 1.0)
+    given = rs.Result(made.status, made.message, made.t_end, made.series, made.events, made.stats)
+    assert given.series is made.series and given.theta is made.theta
+    np.testing.assert_array_equal(pickle.loads(pickle.dumps(given)).theta, made.theta)
+    with pytest.raises(TypeError, match="make_series"):
+        rs.Result("completed", "", 1.0, 42.0, [], {})

@@ -89,18 +89,18 @@ def test_a_fresh_stamp_starts_no_helper(monkeypatch, pid_file):
 
 
 def test_the_helper_compiles_the_stepping_kernels_for_the_types_the_reference_loop_calls_them_with():
-    # in a process of its own: the kernels' signatures there are those it loaded or compiled
+    # in a process of its own: the kernels' signatures there are those it loaded or compiled;
+    # the helper's model is not the run's (the types do not depend on the model)
     code = (
-        "import numba, rockslide as rs\n"
+        "import rockslide as rs\n"
+        "from rockslide._compile_helper import compile_longest_chain\n"
         "from rockslide.integrate import kernel as kn\n"
-        "from rockslide.integrate.hybrid import _make_run\n"
-        "m, e = rs.preset('nozaki2009', slide=True), rs.Sine(11.0, 1.2)\n"
-        "run = _make_run(m, e, 1.0, 'adaptive', None, None, None, None, 0.01, 1e-6, 1e-12, 'python', None, None, None, False)\n"
-        "for k, args in run.stepping_calls():\n"
-        "    k.compile(tuple(numba.typeof(a) for a in args))\n"
-        "rs.simulate(m, e, 3.0, engine='python')\n"
+        "compile_longest_chain(rs.preset('nozaki2009'), rs.Sine(11.0, 1.2))\n"
         "print(len(kn.advance.signatures), len(kn.locate_first.signatures))\n"
+        "r = rs.simulate(rs.preset('nozaki2009', slide=True), rs.Sine(11.0, 1.2), 3.0, engine='python')\n"
+        "print(len(kn.advance.signatures), len(kn.locate_first.signatures), len(r.events) > 5)\n"
     )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr
-    assert proc.stdout.split() == ["1", "1"]  # the run's calls found the kernels compiled for them
+    # compiled (or loaded) once each, and the run's calls found them: no second signature
+    assert proc.stdout.split() == ["1", "1", "1", "1", "True"]

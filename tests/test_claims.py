@@ -5,9 +5,11 @@ import subprocess
 import sys
 import threading
 import time
+from pathlib import Path
 
 import numba
 import pytest
+from numba.core import event as ev
 
 import rockslide._claims as claims
 
@@ -79,7 +81,8 @@ def test_a_kernel_claimed_by_a_running_process_is_waited_for_and_loaded(claimed,
     assert list(folder.iterdir()) == []  # nothing claimed by this process
 
 
-def test_a_claim_whose_holder_has_gone_is_taken_over(claimed):
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="a zombie is told by /proc")
+def test_a_claim_whose_holder_has_gone_or_died_unreaped_is_taken_over(claimed):
     _, cache, folder = claimed
     dead = subprocess.Popen([sys.executable, "-c", "pass"])
     dead.wait()
@@ -91,6 +94,18 @@ def test_a_claim_whose_holder_has_gone_is_taken_over(claimed):
     assert cache.load_overload(SIG, None) is None  # compile it here, at once
     assert time.monotonic() - t0 < 1.0
     assert path.read_text() == str(os.getpid())
+    claims._release_all()
+    # a child that ended and was not waited for (a zombie) is gone too
+    zombie = subprocess.Popen([sys.executable, "-c", "pass"])
+    deadline = time.monotonic() + 30.0
+    while claims._pid_alive(zombie.pid) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert Path(f"/proc/{zombie.pid}/stat").exists()  # not reaped yet
+    path.write_text(str(zombie.pid))
+    t0 = time.monotonic()
+    assert cache.load_overload(SIG, None) is None
+    assert time.monotonic() - t0 < 1.0 and path.read_text() == str(os.getpid())
+    zombie.wait()
 
 
 def test_no_wait_lasts_past_the_limit(claimed, other_process, monkeypatch):
@@ -131,6 +146,18 @@ def test_a_claimed_kernel_compiles_and_runs_as_without_claims(numba_cache):
 
     disp = numba.njit(cache=True)(twice)
     claims.claim_misses(disp, numba_cache)
-    assert disp(1.5) == 3.0
-    assert list(numba_cache.iterdir()) == []  # claimed, saved, released
+    seen = []
+
+    class Watch(ev.Listener):
+        def on_start(self, event):
+            seen.append([(p.name, p.read_text()) for p in numba_cache.iterdir()])
+
+        def on_end(self, event):
+            pass
+
+    with ev.install_listener("numba:compile", Watch()):
+        assert disp(1.5) == 3.0
+    name = f"{twice.__module__}.{twice.__qualname__}"
+    assert seen == [[(name, str(os.getpid()))]]  # claimed while it compiled
+    assert list(numba_cache.iterdir()) == []  # then saved and released
     assert disp.stats.cache_misses[(numba.float64,)] == 1

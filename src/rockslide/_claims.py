@@ -11,49 +11,61 @@ it (a file made exclusively, holding its process id) and compiles it; the
 other process, meeting the claim, waits until the kernel is saved (the
 claim released) and loads it.
 
-The call graph has no cycles, so the two processes never wait on each
-other: a process waits only on a kernel below the ones it is compiling,
-and the holder of that claim needs nothing above it.  A claim whose holder
-has gone is taken over, and no wait lasts longer than :data:`WAIT_LIMIT`:
-past it the waiting process compiles the kernel itself, as without claims.
-Nothing here changes what is compiled, only which process compiles it.
+A claim is on a kernel, whatever its signature: Numba rewrites a kernel's
+cache index when it saves any signature of it, and two processes saving
+two signatures at once could lose one.  The call graph has no cycles, so
+the two processes never wait on each other: a process waits only on a
+kernel below the ones it is compiling, and the holder of that claim needs
+nothing above it.  A claim whose holder has gone is taken over, and no
+wait lasts longer than :data:`WAIT_LIMIT`: past it the waiting process
+compiles the kernel itself, as without claims.  Nothing here changes what
+is compiled, only which process compiles it.
 """
 
 from __future__ import annotations
 
 import atexit
-import hashlib
 import os
 import time
 from pathlib import Path
 from typing import Any
 
 from numba.core import event as ev
-from numba.core import sigutils
 
 #: the longest wait (s) for a kernel the other process claimed
 WAIT_LIMIT = 300.0
 #: how often (s) a waiting process looks again
 POLL = 0.02
 
-_held: dict[tuple[str, str], Path] = {}
+#: the claims this process holds, by kernel name
+_held: dict[str, Path] = {}
 
 
-def _holder_alive(path: Path) -> bool:
-    """Whether the process named in a claim file runs (an empty file: it is being written)."""
+def _pid_alive(pid: int) -> bool:
+    """Whether process ``pid`` runs (a zombie, a child that died unreaped, does not)."""
     try:
-        text = path.read_text().strip()
-    except OSError:
-        return False  # released meanwhile
-    if not text:
-        return True
-    try:
-        os.kill(int(text), 0)
-    except (ValueError, ProcessLookupError):
+        os.kill(pid, 0)
+    except ProcessLookupError:
         return False
     except PermissionError:
         return True
-    return True
+    try:
+        # /proc/<pid>/stat: "pid (name) state ...", the name in parentheses may hold spaces
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except (OSError, IndexError):
+        return True
+
+
+def _holder(path: Path) -> int | None:
+    """The process id in a claim file (0: being written), None if there is none (released)."""
+    try:
+        text = path.read_text().strip()
+    except OSError:
+        return None
+    try:
+        return int(text) if text else 0
+    except ValueError:
+        return -1
 
 
 def _try_claim(path: Path) -> bool:
@@ -68,16 +80,16 @@ def _try_claim(path: Path) -> bool:
     return True
 
 
-def _release(key: tuple[str, str]) -> None:
-    path = _held.pop(key, None)
+def _release(name: str) -> None:
+    path = _held.pop(name, None)
     if path is not None:
         path.unlink(missing_ok=True)
 
 
 @atexit.register
 def _release_all() -> None:
-    for key in list(_held):
-        _release(key)
+    for name in list(_held):
+        _release(name)
 
 
 class ClaimedCache:
@@ -91,38 +103,43 @@ class ClaimedCache:
     def __getattr__(self, attr: str) -> Any:
         return getattr(self._cache, attr)
 
-    def _key(self, sig: Any) -> tuple[str, str]:
-        args, _ = sigutils.normalize_signature(sig)
-        return self._name, hashlib.sha1(str(tuple(args)).encode()).hexdigest()[:16]
-
     def load_overload(self, sig: Any, target_context: Any) -> Any:
         cres = self._cache.load_overload(sig, target_context)
-        if cres is not None:
-            return cres
-        key = self._key(sig)
-        path = self._folder / f"{key[0]}-{key[1]}"
+        if cres is not None or self._name in _held:
+            return cres  # (held: a signature of this kernel compiled inside another's, by this process)
+        path = self._folder / self._name
         deadline = time.monotonic() + WAIT_LIMIT
+        waited = False
         try:
             while not _try_claim(path):
-                if not _holder_alive(path):
+                pid = _holder(path)
+                if pid is None:
+                    continue  # released meanwhile: claim it, or meet the next claim
+                if pid == -1 or (pid > 0 and (pid == os.getpid() or not _pid_alive(pid))):
                     path.unlink(missing_ok=True)  # its holder has gone: take it over
                     continue
                 if time.monotonic() > deadline:
                     return None  # compile it here, unclaimed
+                waited = True
                 time.sleep(POLL)
                 cres = self._cache.load_overload(sig, target_context)
                 if cres is not None:
                     return cres
         except OSError:
             return None  # no claims possible here (the folder went): compile as without them
-        _held[key] = path
-        return None
+        _held[self._name] = path
+        if waited:
+            # saved and released between the last look and the claim
+            cres = self._cache.load_overload(sig, target_context)
+            if cres is not None:
+                _release(self._name)
+        return cres
 
     def save_overload(self, sig: Any, data: Any) -> None:
         try:
             self._cache.save_overload(sig, data)
         finally:
-            _release(self._key(sig))
+            _release(self._name)
 
 
 class _FailedCompiles(ev.Listener):
@@ -132,10 +149,11 @@ class _FailedCompiles(ev.Listener):
         pass
 
     def on_end(self, event: Any) -> None:
-        exc = getattr(event, "_exc_details", None)  # (Numba's is_failed says the opposite)
-        cache = getattr(event.data["dispatcher"], "_cache", None)
-        if exc and exc[0] is not None and isinstance(cache, ClaimedCache):
-            _release(cache._key(tuple(event.data["args"])))
+        disp = event.data["dispatcher"]
+        cache = getattr(disp, "_cache", None)
+        # a compilation that succeeded has added its overload, and releases when it is saved
+        if isinstance(cache, ClaimedCache) and tuple(event.data["args"]) not in disp.overloads:
+            _release(cache._name)
 
 
 _listener: _FailedCompiles | None = None

@@ -20,19 +20,25 @@ the old sources.
 from __future__ import annotations
 
 
-def main() -> None:
+def compile_longest_chain(model, exc) -> None:
+    """Compile ``advance`` and ``locate_first`` for the types of the reference loop's calls (nothing is run)."""
     import numba
 
+    from .integrate.hybrid import _make_run
+
+    # (any valid run: only the types of its arguments matter here)
+    run = _make_run(model, exc, 1.0, "adaptive", None, None, None, None, 0.01, 1e-6, 1e-12, "python", None, None, None, False)
+    for kernel, args in run.stepping_calls():
+        kernel.compile(tuple(numba.typeof(a) for a in args))
+
+
+def main() -> None:
     from . import Sine, preset, simulate
     from ._cache import helper_done
-    from .integrate.hybrid import _make_run
 
     try:
         model, exc = preset("nozaki2009"), Sine(11.0, 1.2)
-        # (any valid run: only the types of its arguments matter here)
-        run = _make_run(model, exc, 1.0, "adaptive", None, None, None, None, 0.01, 1e-6, 1e-12, "python", None, None, None, False)
-        for kernel, args in run.stepping_calls():
-            kernel.compile(tuple(numba.typeof(a) for a in args))
+        compile_longest_chain(model, exc)
         simulate(model, exc, 1.0, engine="python")
     finally:
         helper_done()

@@ -17,6 +17,7 @@ share the work instead of doing it twice.
 from typing import Any
 
 from numba import njit as _njit
+from numba.core import typeinfer
 
 from . import _cache
 
@@ -38,9 +39,11 @@ def njit(*args: Any, **kwargs: Any) -> Any:
         disp = _njit(**kwargs)(f)
         claim_misses(disp, folder)
         if sigs is not None:
-            for sig in sigs if isinstance(sigs, list) else [sigs]:
-                disp.compile(sig)
-            disp.disable_compile()
+            # (registered while it compiles, as Numba does: a kernel may call itself)
+            with typeinfer.register_dispatcher(disp):
+                for sig in sigs if isinstance(sigs, list) else [sigs]:
+                    disp.compile(sig)
+                disp.disable_compile()
         return disp
 
     return make(func) if func is not None else make

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from functools import cached_property
+from functools import cached_property, partial
 from typing import NamedTuple
 
 import numpy as np
@@ -147,13 +147,25 @@ class Result:
     def success(self) -> bool:
         return self.status != "failed"
 
+    def __post_init__(self):
+        if isinstance(self.make_series, dict):
+            # series given as made: kept as they are (and made the same way again after pickling)
+            self.__dict__["series"] = self.make_series
+            self.make_series = partial(dict, self.make_series)
+        elif not callable(self.make_series):
+            raise TypeError(f"make_series: a callable that returns the series, or a dict of them, not {self.make_series!r}")
+
     @cached_property
     def series(self) -> dict:
-        return self.make_series()
+        try:
+            return self.make_series()
+        except AttributeError as exc:
+            # (an AttributeError here would send Python to __getattr__ for "series")
+            raise RuntimeError(f"the series could not be made: {exc}") from exc
 
     def __getattr__(self, name):
-        # (only the names of series: nothing else, so that a half-made object, as in unpickling, raises)
-        if name.startswith("_") or "make_series" not in self.__dict__:
+        # only the names of series, once there is something to make them from (not while unpickling)
+        if name.startswith("_") or name in ("series", "make_series") or "make_series" not in self.__dict__:
             raise AttributeError(name)
         series = self.series
         if name in series:
