@@ -12,6 +12,7 @@ import pytest
 from numba.core import event as ev
 
 import rockslide._claims as claims
+from rockslide._procs import pid_alive
 
 SIG = (numba.float64, numba.int64)
 
@@ -98,7 +99,7 @@ def test_a_claim_whose_holder_has_gone_or_died_unreaped_is_taken_over(claimed):
     # a child that ended and was not waited for (a zombie) is gone too
     zombie = subprocess.Popen([sys.executable, "-c", "pass"])
     deadline = time.monotonic() + 30.0
-    while claims._pid_alive(zombie.pid) and time.monotonic() < deadline:
+    while pid_alive(zombie.pid) and time.monotonic() < deadline:
         time.sleep(0.05)
     assert Path(f"/proc/{zombie.pid}/stat").exists()  # not reaped yet
     path.write_text(str(zombie.pid))

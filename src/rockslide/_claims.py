@@ -32,6 +32,8 @@ from typing import Any
 
 from numba.core import event as ev
 
+from ._procs import pid_alive
+
 #: the longest wait (s) for a kernel the other process claimed
 WAIT_LIMIT = 300.0
 #: how often (s) a waiting process looks again
@@ -39,21 +41,6 @@ POLL = 0.02
 
 #: the claims this process holds, by kernel name
 _held: dict[str, Path] = {}
-
-
-def _pid_alive(pid: int) -> bool:
-    """Whether process ``pid`` runs (a zombie, a child that died unreaped, does not)."""
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    try:
-        # /proc/<pid>/stat: "pid (name) state ...", the name in parentheses may hold spaces
-        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
-    except (OSError, IndexError):
-        return True
 
 
 def _holder(path: Path) -> int | None:
@@ -115,7 +102,7 @@ class ClaimedCache:
                 pid = _holder(path)
                 if pid is None:
                     continue  # released meanwhile: claim it, or meet the next claim
-                if pid == -1 or (pid > 0 and (pid == os.getpid() or not _pid_alive(pid))):
+                if pid == -1 or (pid > 0 and (pid == os.getpid() or not pid_alive(pid))):
                     path.unlink(missing_ok=True)  # its holder has gone: take it over
                     continue
                 if time.monotonic() > deadline:

@@ -26,6 +26,7 @@ import time
 from pathlib import Path
 from typing import TextIO
 
+from .._procs import pid_alive
 from ..errors import ParameterError
 
 # names starting with "_" are skipped by Parquet dataset readers
@@ -42,16 +43,6 @@ FOLD_EVERY = 30.0
 LOCK = "_lock"
 FORMAT = "rockslide-store"
 VERSION = 1
-
-
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
 
 
 def read_meta(path: Path, option: str = "--out") -> dict | None:
@@ -164,7 +155,7 @@ class RunStore:
                     pid = int(lock.read_text().strip() or "0")
                 except (OSError, ValueError):
                     pid = 0
-                if pid and pid != os.getpid() and _alive(pid):
+                if pid and pid != os.getpid() and pid_alive(pid):
                     raise ParameterError(
                         self.option, str(self.path), f"a store no other sweep writes to (process {pid} holds its lock)"
                     ) from None
