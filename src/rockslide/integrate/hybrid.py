@@ -379,6 +379,10 @@ class _Run:
         self.lg.pos[0] = 0
 
     # --- the reference loop --------------------------------------------------------
+    def _contact(self, st: ContactState, armed):
+        """The reference loop's bundle of the contact state ``st`` (its arrays, not copies)."""
+        return kn.Contact(st.cs, st.sig, st.feat, self.enabled, armed, self.touch_arm)
+
     def _advance_args(self, y, t, h, con, br, sc):
         return y, t, self.duration, h, con, self.P, self.S, self.frc, self.tab, self.ctl, self.rec_step, br, sc
 
@@ -394,7 +398,7 @@ class _Run:
         """
         st = ContactState.seated()
         br, sc = kn.new_bracket(self.tab, self.ctl.n_sub), kn.new_scratch(self.tab, self.ctl.n_sub)
-        con = kn.Contact(st.cs, st.sig, st.feat, self.enabled, np.zeros(NEV, dtype=np.bool_), self.touch_arm)
+        con = self._contact(st, np.zeros(NEV, dtype=np.bool_))
         y = self.model.rest_state()
         return [
             (kn.advance, self._advance_args(y, 0.0, self.solver.first_step(), con, br, sc)),
@@ -429,7 +433,7 @@ class _Run:
                     return "failed", stopped, t
                 event_budget = self.guard.event_budget(events)
             self.set_enabled(st)
-            con = kn.Contact(st.cs, st.sig, st.feat, self.enabled, armed, self.touch_arm)
+            con = self._contact(st, armed)
             code, t, h = kn.advance(*self._advance_args(y, t, h, con, br, sc))
             self.t_now = t
             if code == kn.REACHED_END:
