@@ -162,3 +162,31 @@ def test_a_claimed_kernel_compiles_and_runs_as_without_claims(numba_cache):
     assert seen == [[(name, str(os.getpid()))]]  # claimed while it compiled
     assert list(numba_cache.iterdir()) == []  # then saved and released
     assert disp.stats.cache_misses[(numba.float64,)] == 1
+
+
+def test_a_kernel_with_declared_signatures_is_compiled_for_them_when_first_needed(numba_cache, monkeypatch):
+    from rockslide import _cache, _jit
+
+    monkeypatch.setattr(_cache, "claims_folder", numba_cache)
+
+    def half(x):
+        return 0.5 * x
+
+    kernel = _jit.njit("f8(f8)", cache=True)(half)
+    assert kernel.signatures == []  # nothing compiled at import
+    outer = numba.njit(lambda: kernel(3))  # an integer constant: converted, as for an eager kernel
+
+    assert outer() == 1.5
+    assert kernel.signatures == [(numba.float64,)]
+    assert kernel(4) == 2.0 and isinstance(kernel(4), float)
+    with pytest.raises(TypeError):
+        kernel("four")  # no signature of it takes a string, and none is compiled for one
+    assert kernel.signatures == [(numba.float64,)]
+    assert list(numba_cache.iterdir()) == []  # its claim released once it was saved
+
+    def third(x):
+        return x / 3.0
+
+    first_from_python = _jit.njit("f8(f8)", cache=True)(third)
+    assert first_from_python(6) == 2.0  # an integer, converted as for an eager kernel
+    assert first_from_python.signatures == [(numba.float64,)]

@@ -11,15 +11,43 @@ about a tenth of a first compilation).
 While the package's process and its compile helper compile afresh
 (:data:`rockslide._cache.claims_folder` is set), each cached kernel claims
 its cache misses (:mod:`rockslide._claims`), so that the two processes
-share the work instead of doing it twice.
+share the work instead of doing it twice, and a kernel with declared
+signatures is compiled when first needed rather than at import.
 """
 
 from typing import Any
 
 from numba import njit as _njit
 from numba.core import typeinfer
+from numba.core.compiler_lock import global_compiler_lock
+from numba.core.registry import CPUDispatcher
 
 from . import _cache
+
+
+class _Deferred(CPUDispatcher):
+    """A kernel with declared signatures, compiled for them (then frozen, as Numba freezes an
+    eager kernel) when it is first typed in a caller or called from Python."""
+
+    def _compile_declared(self) -> None:
+        with global_compiler_lock:
+            sigs = self.__dict__.pop("_declared", None)
+            if sigs:
+                # (registered while it compiles, as Numba does: a kernel may call itself)
+                with typeinfer.register_dispatcher(self):
+                    for sig in sigs:
+                        self.compile(sig)
+                    self.disable_compile()
+
+    def get_call_template(self, args: Any, kws: Any) -> Any:
+        self._compile_declared()
+        return super().get_call_template(args, kws)
+
+    def _compile_for_args(self, *args: Any, **kws: Any) -> Any:
+        self._compile_declared()
+        if not self._can_compile:  # type: ignore[attr-defined]
+            return self  # called again: among its signatures now, as an eager kernel is
+        return super()._compile_for_args(*args, **kws)  # type: ignore[misc]
 
 
 def njit(*args: Any, **kwargs: Any) -> Any:
@@ -39,11 +67,10 @@ def njit(*args: Any, **kwargs: Any) -> Any:
         disp = _njit(**kwargs)(f)
         claim_misses(disp, folder)
         if sigs is not None:
-            # (registered while it compiles, as Numba does: a kernel may call itself)
-            with typeinfer.register_dispatcher(disp):
-                for sig in sigs if isinstance(sigs, list) else [sigs]:
-                    disp.compile(sig)
-                disp.disable_compile()
+            # compiled for its signatures when first called, not here: the two processes would
+            # both meet every such kernel at import, in the same order, one waiting on the other
+            disp.__class__ = _Deferred
+            disp._declared = sigs if isinstance(sigs, list) else [sigs]
         return disp
 
     return make(func) if func is not None else make
