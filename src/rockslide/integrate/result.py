@@ -268,26 +268,8 @@ SERIES_COLUMNS = (
 )  # fmt: skip
 
 
-#: the series of a run that saved no state, per tuple of site names (a sweep's summary-only runs)
-_EMPTY: dict = {}
-
-
 def build_series(rows: np.ndarray, model, P, S, exc_pack) -> dict:
-    """Named time series from the saved rows ``[t, y, cs, sig, feat]`` (see :func:`_series`).
-
-    A run that saved no state gets empty series, made once per set of site names.
-    """
-    if rows.shape[0]:
-        return _series(rows, model, P, S, exc_pack)
-    names = tuple(s.name for s in model.sites)
-    if names not in _EMPTY:
-        _EMPTY[names] = _series(rows, model, P, S, exc_pack)
-    # (arrays of no element: nothing in them can change, so every run shares them)
-    return dict(_EMPTY[names])
-
-
-def _series(rows: np.ndarray, model, P, S, exc_pack) -> dict:
-    """Named time series from the saved rows ``[t, y, cs, sig, feat]``.
+    """Named time series from the saved rows ``[t, y, cs, sig, feat]`` (made when a result's series are first read).
 
     ``lam_n``/``lam_t`` are the contact force of the pivot (the sum over
     both sites while sliding on both); ``lam_n_A`` ... per site.  ``pivot``
