@@ -7,7 +7,10 @@ perf's map of this process (``/tmp/perf-PID.map``), ``perf record`` samples
 repeated runs of one case, and the table gives each function's share of
 the samples (its own time: the functions Numba inlined are part of their
 caller), then the shares of the maths library, of Python and of the rest.
-Usage: python benchmarks/profile_kernels.py [--case slide|no-slide|housner] [--runs N] [--top N]
+Usage: python benchmarks/profile_kernels.py [--case slide|no-slide|housner] [--impact LAW]
+    [--amplitude A] [--frequency F] [--runs N] [--top N]
+(``--case no-slide --impact housner --amplitude 5.9 --frequency 1.5``: the
+small rocking of the study's rest runs, some 700 impacts in 10 s.)
 """
 
 from __future__ import annotations
@@ -73,6 +76,9 @@ def _write_perf_map(functions) -> Path:
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--case", choices=("slide", "no-slide", "housner"), default="slide")
+    ap.add_argument("--impact", default=None, help="the model's impact law (default: the preset's)")
+    ap.add_argument("--amplitude", type=float, default=11.0, help="m/s^2")
+    ap.add_argument("--frequency", type=float, default=1.2, help="Hz")
     ap.add_argument("--runs", type=int, default=2000)
     ap.add_argument("--top", type=int, default=25)
     args = ap.parse_args()
@@ -83,12 +89,13 @@ def main():
     os.environ["ROCKSLIDE_COMPILE_HELPER"] = "0"
     import rockslide as rs
 
+    over = {} if args.impact is None else {"impact": args.impact}
     model = {
-        "slide": lambda: rs.preset("nozaki2009", slide=True),
-        "no-slide": lambda: rs.preset("nozaki2009", slide=False),
-        "housner": lambda: rs.preset("housner-block"),
+        "slide": lambda: rs.preset("nozaki2009", slide=True, **over),
+        "no-slide": lambda: rs.preset("nozaki2009", slide=False, **over),
+        "housner": lambda: rs.preset("housner-block", **over),
     }[args.case]()
-    exc = rs.Sine(11.0, 1.2)
+    exc = rs.Sine(args.amplitude, args.frequency)
     t0 = time.perf_counter()
     rs.simulate(model, exc, 0.5, save_dt=-1)
     print(f"compiled in {time.perf_counter() - t0:.0f} s", file=sys.stderr)
@@ -131,7 +138,11 @@ def main():
         rows.append((share, group, sym))
     if not rows:
         sys.exit("perf recorded no samples (is /proc/sys/kernel/perf_event_paranoid above 1? run as root or lower it)")
-    print(f"{args.runs} runs of the {args.case} case, 10 s of 11 m/s^2 at 1.2 Hz: {wall / args.runs * 1e3:.3f} ms a run")
+    law = "" if args.impact is None else f", {args.impact} impacts"
+    print(
+        f"{args.runs} runs of the {args.case} case{law}, 10 s of {args.amplitude:g} m/s^2 at {args.frequency:g} Hz: "
+        f"{wall / args.runs * 1e3:.3f} ms a run"
+    )
     print()
     print(f"| {'share':>6} | {'where':<22} | function |")
     print(f"|{'-' * 7}:|{'-' * 24}|----------|")
