@@ -164,10 +164,11 @@ def test_a_claimed_kernel_compiles_and_runs_as_without_claims(numba_cache):
     assert disp.stats.cache_misses[(numba.float64,)] == 1
 
 
-def test_a_kernel_with_declared_signatures_is_compiled_for_them_when_first_needed(numba_cache, monkeypatch):
+@pytest.mark.parametrize("compiling_afresh", [True, False], ids=["claims", "no-claims"])
+def test_a_kernel_with_declared_signatures_is_compiled_for_them_when_first_needed(numba_cache, monkeypatch, compiling_afresh):
     from rockslide import _cache, _jit
 
-    monkeypatch.setattr(_cache, "claims_folder", numba_cache)
+    monkeypatch.setattr(_cache, "claims_folder", numba_cache if compiling_afresh else None)
 
     def half(x):
         return 0.5 * x
@@ -183,6 +184,11 @@ def test_a_kernel_with_declared_signatures_is_compiled_for_them_when_first_neede
         kernel("four")  # no signature of it takes a string, and none is compiled for one
     assert kernel.signatures == [(numba.float64,)]
     assert list(numba_cache.iterdir()) == []  # its claim released once it was saved
+    again = _jit.njit("f8(f8)", cache=True)(half)  # the kernel as a later process makes it
+    assert again.signatures == []
+    assert again(1) == 0.5
+    # loaded from the cache when first needed, not compiled
+    assert sum(again.stats.cache_hits.values()) == 1 and not again.stats.cache_misses
 
     def third(x):
         return x / 3.0

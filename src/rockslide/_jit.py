@@ -8,11 +8,14 @@ counting: a third of the run time otherwise), and ``no_cfunc_wrapper=True``
 (no kernel is called through a C function pointer, and the wrapper costs
 about a tenth of a first compilation).
 
+A cached kernel with declared signatures is compiled (or loaded from the
+cache) for them when it is first needed, not at import: a process loads
+only the kernels it calls from Python (a run calls one, whose cached code
+holds every kernel below it), and a warm start is about 0.04 s shorter.
 While the package's process and its compile helper compile afresh
-(:data:`rockslide._cache.claims_folder` is set), each cached kernel claims
-its cache misses (:mod:`rockslide._claims`), so that the two processes
-share the work instead of doing it twice, and a kernel with declared
-signatures is compiled when first needed rather than at import.
+(:data:`rockslide._cache.claims_folder` is set), each cached kernel also
+claims its cache misses (:mod:`rockslide._claims`), so that the two
+processes share the work instead of doing it twice.
 """
 
 from typing import Any
@@ -54,20 +57,22 @@ def njit(*args: Any, **kwargs: Any) -> Any:
     """``numba.njit(*args, **kwargs)``."""
     kwargs.setdefault("no_cfunc_wrapper", True)
     folder = _cache.claims_folder
-    if folder is None or not kwargs.get("cache"):
-        return _njit(*args, **kwargs)
-    from ._claims import claim_misses
-
     func = args[0] if args and callable(args[0]) else None
     sigs = None if func is not None or not args else args[0]
+    if not kwargs.get("cache") or (folder is None and sigs is None):
+        return _njit(*args, **kwargs)
 
     def make(f: Any) -> Any:
         # made lazy, then compiled for the signatures given, as Numba makes an eager kernel,
         # so that the claims are in place before its first compilation
         disp = _njit(**kwargs)(f)
-        claim_misses(disp, folder)
+        if folder is not None:
+            from ._claims import claim_misses
+
+            claim_misses(disp, folder)
         if sigs is not None:
-            # compiled for its signatures when first called, not here: the two processes would
+            # compiled for its signatures when first needed, not here: most are only ever
+            # called by other kernels, and on a first compilation the two processes would
             # both meet every such kernel at import, in the same order, one waiting on the other
             disp.__class__ = _Deferred
             disp._declared = sigs if isinstance(sigs, list) else [sigs]
