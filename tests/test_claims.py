@@ -196,3 +196,53 @@ def test_a_kernel_with_declared_signatures_is_compiled_for_them_when_first_neede
     first_from_python = _jit.njit("f8(f8)", cache=True)(third)
     assert first_from_python(6) == 2.0  # an integer, converted as for an eager kernel
     assert first_from_python.signatures == [(numba.float64,)]
+
+
+def test_a_declared_kernel_met_in_any_other_way_first_is_compiled_and_frozen(numba_cache):
+    import pickle
+
+    from rockslide import _jit
+
+    def halve(x):
+        return 0.5 * x
+
+    pickled = _jit.njit("f8(f8)", cache=True)(halve)
+    rebuilt = pickle.loads(pickle.dumps(pickled))  # pickled before any use
+    assert rebuilt(3) == 1.5 and isinstance(rebuilt(3), float)
+    assert rebuilt.signatures == [(numba.float64,)]
+
+    other = _jit.njit("f8(f8)", cache=True)(halve)
+    with pytest.raises(RuntimeError, match="compilation disabled"):
+        other.compile("i8(i8)")  # as for an eager kernel: only its declared signatures
+    assert other.signatures == [(numba.float64,)]
+    assert str(_jit.njit("f8(f8)", cache=True)(halve).get_function_type()) == "FunctionType[float64(float64)]"
+
+
+def test_an_interrupted_first_compilation_leaves_the_kernel_to_compile_for_its_signatures(numba_cache, monkeypatch):
+    from numba.core.registry import CPUDispatcher
+
+    from rockslide import _jit
+
+    def double(x):
+        return 2.0 * x
+
+    kernel = _jit.njit("f8(f8)", cache=True)(double)
+    compile_once = CPUDispatcher.compile
+
+    def interrupted(self, sig):
+        monkeypatch.setattr(CPUDispatcher, "compile", compile_once)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(CPUDispatcher, "compile", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        kernel(1.0)
+    assert kernel(1) == 2.0 and isinstance(kernel(1), float)  # its signature, not the argument's (int)
+    assert kernel.signatures == [(numba.float64,)]
+
+
+def test_the_package_imports_with_numba_s_jit_disabled(tmp_path):
+    env = dict(os.environ, NUMBA_DISABLE_JIT="1", ROCKSLIDE_COMPILE_HELPER="0", NUMBA_CACHE_DIR=str(tmp_path))
+    code = "import rockslide._jit as j; f = j.njit('f8(f8)', cache=True)(lambda x: 2.0 * x); print(f(2))"
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "4.0"

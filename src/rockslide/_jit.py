@@ -30,17 +30,24 @@ from . import _cache
 
 class _Deferred(CPUDispatcher):
     """A kernel with declared signatures, compiled for them (then frozen, as Numba freezes an
-    eager kernel) when it is first typed in a caller or called from Python."""
+    eager kernel) when it is first used: typed in a caller, called from Python, compiled
+    for another signature, pickled or asked for its compiled form."""
 
     def _compile_declared(self) -> None:
         with global_compiler_lock:
+            # (taken before compiling: a kernel that calls itself meets this again while it compiles)
             sigs = self.__dict__.pop("_declared", None)
-            if sigs:
+            if not sigs:
+                return
+            try:
                 # (registered while it compiles, as Numba does: a kernel may call itself)
                 with typeinfer.register_dispatcher(self):
                     for sig in sigs:
                         self.compile(sig)
-                    self.disable_compile()
+            except BaseException:
+                self._declared = sigs  # still to compile: an interrupted or failed compilation is no freeze
+                raise
+            self.disable_compile()
 
     def get_call_template(self, args: Any, kws: Any) -> Any:
         self._compile_declared()
@@ -51,6 +58,27 @@ class _Deferred(CPUDispatcher):
         if not self._can_compile:  # type: ignore[attr-defined]
             return self  # called again: among its signatures now, as an eager kernel is
         return super()._compile_for_args(*args, **kws)  # type: ignore[misc]
+
+    # every other way in meets the kernel as Numba's eager one would be: compiled and frozen
+    def compile(self, sig: Any) -> Any:
+        self._compile_declared()
+        return super().compile(sig)
+
+    def disable_compile(self, val: bool = True) -> None:
+        self._compile_declared()
+        super().disable_compile(val)
+
+    def get_compile_result(self, sig: Any) -> Any:
+        self._compile_declared()
+        return super().get_compile_result(sig)
+
+    def get_function_type(self) -> Any:
+        self._compile_declared()
+        return super().get_function_type()
+
+    def _reduce_states(self) -> Any:
+        self._compile_declared()
+        return super()._reduce_states()  # type: ignore[misc]
 
 
 def njit(*args: Any, **kwargs: Any) -> Any:
@@ -66,6 +94,8 @@ def njit(*args: Any, **kwargs: Any) -> Any:
         # made lazy, then compiled for the signatures given, as Numba makes an eager kernel,
         # so that the claims are in place before its first compilation
         disp = _njit(**kwargs)(f)
+        if not isinstance(disp, CPUDispatcher):
+            return disp  # NUMBA_DISABLE_JIT: the Python function itself
         if folder is not None:
             from ._claims import claim_misses
 
@@ -75,7 +105,7 @@ def njit(*args: Any, **kwargs: Any) -> Any:
             # called by other kernels, and on a first compilation the two processes would
             # both meet every such kernel at import, in the same order, one waiting on the other
             disp.__class__ = _Deferred
-            disp._declared = sigs if isinstance(sigs, list) else [sigs]
+            disp._declared = sigs if isinstance(sigs, list) else [sigs]  # type: ignore[attr-defined]
         return disp
 
     return make(func) if func is not None else make
