@@ -198,7 +198,7 @@ def test_a_kernel_with_declared_signatures_is_compiled_for_them_when_first_neede
     assert first_from_python.signatures == [(numba.float64,)]
 
 
-def test_a_declared_kernel_met_in_any_other_way_first_is_compiled_and_frozen(numba_cache):
+def test_a_declared_kernel_met_in_any_other_way_first_is_compiled_and_frozen(numba_cache, tmp_path):
     import pickle
 
     from rockslide import _jit
@@ -206,10 +206,17 @@ def test_a_declared_kernel_met_in_any_other_way_first_is_compiled_and_frozen(num
     def halve(x):
         return 0.5 * x
 
-    pickled = _jit.njit("f8(f8)", cache=True)(halve)
-    rebuilt = pickle.loads(pickle.dumps(pickled))  # pickled before any use
-    assert rebuilt(3) == 1.5 and isinstance(rebuilt(3), float)
-    assert rebuilt.signatures == [(numba.float64,)]
+    # pickled before any use, rebuilt in another process: compiled for its signature there, and frozen
+    pickled = tmp_path / "kernel.pickle"
+    pickled.write_bytes(pickle.dumps(_jit.njit("f8(f8)", cache=True)(halve)))
+    code = (
+        "import pickle, sys, rockslide._jit; k = pickle.loads(open(sys.argv[1], 'rb').read()); "
+        "print(repr(k(3)), k.signatures, k._can_compile)"
+    )
+    env = dict(os.environ, ROCKSLIDE_COMPILE_HELPER="0", NUMBA_CACHE_DIR=str(tmp_path / "other"))
+    out = subprocess.run([sys.executable, "-c", code, str(pickled)], env=env, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ["1.5", "[(float64,)]", "False"]
 
     other = _jit.njit("f8(f8)", cache=True)(halve)
     with pytest.raises(RuntimeError, match="compilation disabled"):
