@@ -1,5 +1,6 @@
 """The on-disk kernel cache: kept fresh, and compiled on two cores the first time."""
 
+import os
 import subprocess
 import sys
 import types
@@ -104,3 +105,27 @@ def test_the_helper_compiles_the_stepping_kernels_for_the_types_the_reference_lo
     assert proc.returncode == 0, proc.stderr
     # compiled (or loaded) once each, and the run's calls found them: no second signature
     assert proc.stdout.split() == ["1", "1", "1", "1", "True"]
+
+
+def test_importing_the_package_loads_no_kernel_and_a_run_loads_few():
+    # in a process of its own, with a warm cache: a kernel is loaded when first needed, and a
+    # run needs the compiled loop and a few kernels of its set-up
+    code = (
+        "import sys\n"
+        "from numba.core.registry import CPUDispatcher\n"
+        "import rockslide as rs\n"
+        "def loaded():\n"
+        "    mods = [m for n, m in list(sys.modules.items()) if n.startswith('rockslide') and m is not None]\n"
+        "    kernels = {id(v): v for m in mods for v in vars(m).values() if isinstance(v, CPUDispatcher)}\n"
+        "    return sum(len(k.overloads) for k in kernels.values())\n"
+        "print(loaded())\n"
+        "rs.simulate(rs.preset('nozaki2009', slide=True), rs.Sine(11.0, 1.2), 1.0, save_dt=-1)\n"
+        "print(loaded())\n"
+    )
+    env = {**os.environ, "ROCKSLIDE_COMPILE_HELPER": "0"}
+    for _ in range(2):  # the first fills the cache if it is empty (the second is the one measured)
+        proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600, env=env)
+        assert proc.returncode == 0, proc.stderr
+    at_import, after_run = map(int, proc.stdout.split())
+    assert at_import == 0
+    assert 1 <= after_run <= 8  # the loop (its cached code holds every kernel below it) and its set-up's
