@@ -89,12 +89,14 @@ def main():
     os.environ["ROCKSLIDE_COMPILE_HELPER"] = "0"
     import rockslide as rs
 
-    over = {} if args.impact is None else {"impact": args.impact}
-    model = {
-        "slide": lambda: rs.preset("nozaki2009", slide=True, **over),
-        "no-slide": lambda: rs.preset("nozaki2009", slide=False, **over),
-        "housner": lambda: rs.preset("housner-block", **over),
-    }[args.case]()
+    name, options = {
+        "slide": ("nozaki2009", {"slide": True}),
+        "no-slide": ("nozaki2009", {"slide": False}),
+        "housner": ("housner-block", {}),
+    }[args.case]
+    if args.impact is not None:
+        options["impact"] = args.impact
+    model = rs.preset(name, **options)
     exc = rs.Sine(args.amplitude, args.frequency)
     t0 = time.perf_counter()
     rs.simulate(model, exc, 0.5, save_dt=-1)

@@ -1,3 +1,4 @@
+import numba
 import numpy as np
 import pytest
 
@@ -17,3 +18,12 @@ def block():
 @pytest.fixture
 def rng():
     return np.random.default_rng(12345)
+
+
+@pytest.fixture
+def numba_cache(tmp_path, monkeypatch):
+    """A Numba cache of the test's own (kernels compiled here leave the package's alone) and a claims folder."""
+    monkeypatch.setattr(numba.config, "CACHE_DIR", str(tmp_path / "numba"))
+    claims_dir = tmp_path / "claims"
+    claims_dir.mkdir()
+    return claims_dir

@@ -1,0 +1,100 @@
+"""Kernels with declared signatures: compiled or loaded for them when first needed, then frozen,
+as Numba's eager kernels are."""
+
+import os
+import subprocess
+import sys
+
+import numba
+import pytest
+
+
+@pytest.mark.parametrize("compiling_afresh", [True, False], ids=["claims", "no-claims"])
+def test_a_kernel_with_declared_signatures_is_compiled_for_them_when_first_needed(numba_cache, monkeypatch, compiling_afresh):
+    from rockslide import _cache, _jit
+
+    monkeypatch.setattr(_cache, "claims_folder", numba_cache if compiling_afresh else None)
+
+    def half(x):
+        return 0.5 * x
+
+    kernel = _jit.njit("f8(f8)", cache=True)(half)
+    assert kernel.signatures == []  # nothing compiled at import
+    outer = numba.njit(lambda: kernel(3))  # an integer constant: converted, as for an eager kernel
+
+    assert outer() == 1.5
+    assert kernel.signatures == [(numba.float64,)]
+    assert kernel(4) == 2.0 and isinstance(kernel(4), float)
+    with pytest.raises(TypeError):
+        kernel("four")  # no signature of it takes a string, and none is compiled for one
+    assert kernel.signatures == [(numba.float64,)]
+    assert list(numba_cache.iterdir()) == []  # its claim released once it was saved
+    again = _jit.njit("f8(f8)", cache=True)(half)  # the kernel as a later process makes it
+    assert again.signatures == []
+    assert again(1) == 0.5
+    # loaded from the cache when first needed, not compiled
+    assert sum(again.stats.cache_hits.values()) == 1 and not again.stats.cache_misses
+
+    def third(x):
+        return x / 3.0
+
+    first_from_python = _jit.njit("f8(f8)", cache=True)(third)
+    assert first_from_python(6) == 2.0  # an integer, converted as for an eager kernel
+    assert first_from_python.signatures == [(numba.float64,)]
+
+
+def test_a_declared_kernel_met_in_any_other_way_first_is_compiled_and_frozen(numba_cache, tmp_path):
+    import pickle
+
+    from rockslide import _jit
+
+    def halve(x):
+        return 0.5 * x
+
+    # pickled before any use, rebuilt in another process: compiled for its signature there, and frozen
+    pickled = tmp_path / "kernel.pickle"
+    pickled.write_bytes(pickle.dumps(_jit.njit("f8(f8)", cache=True)(halve)))
+    code = (
+        "import pickle, sys, rockslide._jit; k = pickle.loads(open(sys.argv[1], 'rb').read()); "
+        "print(repr(k(3)), k.signatures, k._can_compile)"
+    )
+    env = dict(os.environ, ROCKSLIDE_COMPILE_HELPER="0", NUMBA_CACHE_DIR=str(tmp_path / "other"))
+    out = subprocess.run([sys.executable, "-c", code, str(pickled)], env=env, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ["1.5", "[(float64,)]", "False"]
+
+    other = _jit.njit("f8(f8)", cache=True)(halve)
+    with pytest.raises(RuntimeError, match="compilation disabled"):
+        other.compile("i8(i8)")  # as for an eager kernel: only its declared signatures
+    assert other.signatures == [(numba.float64,)]
+    assert str(_jit.njit("f8(f8)", cache=True)(halve).get_function_type()) == "FunctionType[float64(float64)]"
+
+
+def test_an_interrupted_first_compilation_leaves_the_kernel_to_compile_for_its_signatures(numba_cache, monkeypatch):
+    from numba.core.registry import CPUDispatcher
+
+    from rockslide import _jit
+
+    def double(x):
+        return 2.0 * x
+
+    kernel = _jit.njit("f8(f8)", cache=True)(double)
+    compile_once = CPUDispatcher.compile
+
+    def interrupted(self, sig):
+        monkeypatch.setattr(CPUDispatcher, "compile", compile_once)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(CPUDispatcher, "compile", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        kernel(1.0)
+    assert kernel(1) == 2.0 and isinstance(kernel(1), float)  # its signature, not the argument's (int)
+    assert kernel.signatures == [(numba.float64,)]
+
+
+def test_the_package_imports_with_numba_s_jit_disabled(tmp_path):
+    env = dict(os.environ, NUMBA_DISABLE_JIT="1", ROCKSLIDE_COMPILE_HELPER="0", NUMBA_CACHE_DIR=str(tmp_path))
+    code = "import rockslide._jit as j; f = j.njit('f8(f8)', cache=True)(lambda x: 2.0 * x); print(f(2))"
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "4.0"
