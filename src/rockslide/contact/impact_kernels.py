@@ -22,8 +22,7 @@ from __future__ import annotations
 import math
 from collections import namedtuple
 
-import numpy as np
-
+from .._alloc import F8, I8, empty
 from .._jit import njit
 
 #: a normal velocity below -V_TOL (m/s) is an approach
@@ -63,10 +62,10 @@ II_SITES, II_KINDS, II_FSITE, II_NOF = range(4)
 ImpactWork = namedtuple("ImpactWork", ["mats", "vecs", "ints"])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def new_impact_work():
-    """Work arrays for the laws (:class:`ImpactWork`)."""
-    return ImpactWork(np.empty((3, 4, 4)), np.empty((14, 4)), np.empty((4, 4), dtype=np.int64))
+    """Work arrays for the laws (:class:`ImpactWork`; see :mod:`rockslide._alloc`)."""
+    return ImpactWork(empty((3, 4, 4), F8), empty((14, 4), F8), empty((4, 4), I8))
 
 
 @njit("void(f8[:, ::1], i8, b1, f8[::1])", cache=True, _nrt=False)

@@ -43,6 +43,7 @@ from collections import namedtuple
 
 import numpy as np
 
+from .._alloc import F8, empty, full
 from .._jit import njit
 from ..contact.friction import SLIDE_TERMS
 from ..contact.geometry import ARC, LINE, POINT, n_params, turn
@@ -83,10 +84,10 @@ R_B = 0
 R_WIDTH = 3
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def new_work():
-    """Work arrays for :func:`solve_rates` (allocate once per loop, not per call)."""
-    return Work(np.empty((NSITE, 3, J_WIDTH)), np.empty((NSITE, R_WIDTH)), np.empty((2, 3)), np.full(SEAT_TERMS, np.nan))
+    """Work arrays for :func:`solve_rates` (made once per loop, not per call; see :mod:`rockslide._alloc`)."""
+    return Work(empty((NSITE, 3, J_WIDTH), F8), empty((NSITE, R_WIDTH), F8), empty((2, 3), F8), full(SEAT_TERMS, np.nan, F8))
 
 
 @njit(cache=True, inline="always", _nrt=False)

@@ -17,6 +17,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from .._alloc import B1, F8, empty, zeros
 from .._jit import njit
 from ..contact.geometry import BODY, base_normal, closest_contact, n_params, profile_eval, rotate
 from ..contact.jacobians import J_C, J_Q, J_S, constraint_rows, n_rows
@@ -223,28 +224,29 @@ class Scratch(NamedTuple):
     wsub: np.ndarray
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def new_scratch(tab, n_sub):
-    """Work arrays (:class:`Scratch`) for steps of the tableau ``tab`` with ``n_sub`` event samples inside."""
+    """Work arrays (:class:`Scratch`) for steps of the tableau ``tab`` with ``n_sub`` event samples
+    inside (see :mod:`rockslide._alloc`)."""
     n_stages = tab.b.shape[0]
     nsamp = n_sub + 2
-    e = np.empty
-    wsub = e((n_sub, n_stages))
+    wsub = empty((n_sub, n_stages), F8)
     for j in range(1, n_sub + 1):
         dense_weights(tab.Pd, j / (n_sub + 1.0), wsub[j - 1])
     return Scratch(
-        e((n_stages, NY)), e(NY), e(NY), e(NY), e(NY), e(NY), e((NSITE, 2)), e(NEV), e(NEV),
-        e((nsamp, NEV)), e(nsamp), e(nsamp), e((nsamp, 3)), e(3), np.zeros(NEV, dtype=np.bool_),
-        np.zeros(NEV, dtype=np.bool_), e(NERR), e(NERR), e(NEV), e(8), new_work(), wsub,
+        empty((n_stages, NY), F8), empty(NY, F8), empty(NY, F8), empty(NY, F8), empty(NY, F8), empty(NY, F8),
+        empty((NSITE, 2), F8), empty(NEV, F8), empty(NEV, F8), empty((nsamp, NEV), F8), empty(nsamp, F8),
+        empty(nsamp, F8), empty((nsamp, 3), F8), empty(3, F8), zeros(NEV, B1), zeros(NEV, B1), empty(NERR, F8),
+        empty(NERR, F8), empty(NEV, F8), empty(8, F8), new_work(), wsub,
     )  # fmt: skip
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def new_bracket(tab, n_sub):
-    """An empty :class:`Bracket` for steps of the tableau ``tab`` with ``n_sub`` event samples inside."""
+    """An empty :class:`Bracket` for steps of the tableau ``tab`` with ``n_sub`` event samples inside
+    (see :mod:`rockslide._alloc`)."""
     return Bracket(
-        np.empty(NY), np.empty((tab.b.shape[0], NY)), tab.Pd, np.empty((2, NEV)), np.empty(5),
-        np.zeros(NEV, dtype=np.bool_), n_sub,
+        empty(NY, F8), empty((tab.b.shape[0], NY), F8), tab.Pd, empty((2, NEV), F8), empty(5, F8), zeros(NEV, B1), n_sub,
     )  # fmt: skip
 
 

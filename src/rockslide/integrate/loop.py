@@ -22,6 +22,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from .._alloc import F8, I8, empty
 from .._jit import njit
 from ..contact.geometry import CORNER_HI, CORNER_LO, EXT_HI, EXT_LO, FACE
 from ..contact.impact import frame_data
@@ -144,13 +145,12 @@ class SwitchWork(NamedTuple):
     before_cs: np.ndarray
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def new_switch_work():
-    """The :class:`SwitchWork` of one call of :func:`run_hybrid`."""
+    """The :class:`SwitchWork` of one call of :func:`run_hybrid` (see :mod:`rockslide._alloc`)."""
     return SwitchWork(
-        new_choose_work(), new_impact_work(), np.empty((NSITE, 5)), np.empty(3), np.empty(3), np.empty(7),
-        np.empty(NSITE, dtype=np.int64), np.empty(NSITE), np.empty(NSITE, dtype=np.int64),
-        np.empty(NSITE, dtype=np.int64),
+        new_choose_work(), new_impact_work(), empty((NSITE, 5), F8), empty(3, F8), empty(3, F8), empty(7, F8),
+        empty(NSITE, I8), empty(NSITE, F8), empty(NSITE, I8), empty(NSITE, I8),
     )  # fmt: skip
 
 
@@ -376,25 +376,22 @@ def _set_enabled(con, P, pulled):
         con.enabled[EV_LAMN + k] = not off
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def run_hybrid(y, con, P, S, frc, tab, ctl, rec, rec_step, st, lg, pr):
     """Run (or go on with) the hybrid motion from ``(lp[LP_T], y)`` in state ``con``.
 
     ``rec_step``: the recorder ``advance`` writes to, the same rows as
     ``rec`` less ``ROWS_RESERVED``.  Returns ``END_*`` or ``PAUSE_*``;
     after a pause, empty the buffer (or check the guards and raise the
-    budgets) and call again with the same arguments.
+    budgets) and call again with the same arguments.  Compiled without
+    reference counting: its calls pass the bundles of arrays as they are.
     """
-    # the work arrays (of the steps, the event bracket and the switches) are made here,
-    # not passed in, which keeps a call short; nothing the loop calls allocates
-    return _run_loop(y, con, P, S, frc, tab, ctl, rec, rec_step, st, lg, pr,
-                     kn.new_bracket(tab, ctl.n_sub), kn.new_scratch(tab, ctl.n_sub), new_switch_work())  # fmt: skip
-
-
-@njit(cache=True, _nrt=False)
-def _run_loop(y, con, P, S, frc, tab, ctl, rec, rec_step, st, lg, pr, br, sc, ws):
-    """:func:`run_hybrid` with its work arrays: the loop itself, which allocates nothing
-    (compiled without reference counting: its calls pass the bundles of arrays as they are)."""
+    # the work arrays (of the steps, the event bracket and the switches), made here on this
+    # call's stack (rockslide._alloc), not passed in, which keeps a call short; nothing the
+    # loop calls allocates
+    br = kn.new_bracket(tab, ctl.n_sub)
+    sc = kn.new_scratch(tab, ctl.n_sub)
+    ws = new_switch_work()
     lp = pr.lp
     t = lp[LP_T]
     h = lp[LP_H]

@@ -36,6 +36,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._alloc import B1, F8, I8, empty, full, ones, zeros
 from .._jit import njit
 from ..contact.friction import seated_slide_drive, slip_direction
 from ..contact.geometry import (
@@ -208,15 +209,15 @@ ChooseWork = namedtuple(
 )  # fmt: skip
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def new_choose_work():
     """Work arrays for :func:`choose_state`, :func:`rest_on_both` and :func:`stop_normal`
-    (made once per call of the hybrid loop, not per switch)."""
+    (made once per call of the hybrid loop, not per switch; see :mod:`rockslide._alloc`)."""
     return ChooseWork(
-        new_work(), np.empty(NY), np.empty((NSITE, 2)), np.empty(NEV), np.empty(NY), np.zeros(NSITE, dtype=np.bool_),
-        np.zeros(NSITE, dtype=np.bool_), np.zeros(NSITE), np.zeros(NSITE, dtype=np.int64), np.zeros(NSITE),
-        np.ones(NEV, dtype=np.bool_), np.ones(NSITE, dtype=np.bool_), np.empty((NSITE, 5)),
-        np.full(NSITE, -1, dtype=np.int64), np.empty((2, 3)),
+        new_work(), empty(NY, F8), empty((NSITE, 2), F8), empty(NEV, F8), empty(NY, F8), zeros(NSITE, B1),
+        zeros(NSITE, B1), zeros(NSITE, F8), zeros(NSITE, I8), zeros(NSITE, F8),
+        ones(NEV, B1), ones(NSITE, B1), empty((NSITE, 5), F8),
+        full(NSITE, -1, I8), empty((2, 3), F8),
     )  # fmt: skip
 
 
