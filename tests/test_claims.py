@@ -109,6 +109,51 @@ def test_a_claim_whose_holder_has_gone_or_died_unreaped_is_taken_over(claimed):
     zombie.wait()
 
 
+def test_a_wait_on_a_kernel_runs_its_standby_work_once(claimed, other_process):
+    """While waiting on a kernel the other process holds, the work left for that wait is done, once;
+    work for another kernel's wait, or that fails, changes nothing."""
+    inner, cache, folder = claimed
+    cache.load_overload(SIG, None)
+    path = _claim_file(folder)
+    claims._release_all()
+    path.write_text(str(other_process.pid))
+    done = []
+
+    def other_saves():
+        time.sleep(0.3)
+        inner.save_overload(SIG, "compiled there")
+        path.unlink()
+
+    def failing():
+        done.append("failing")
+        raise RuntimeError("a compilation that fails")
+
+    def job():
+        # it runs while the kernel is still held by the other process
+        done.append(("job", path.exists()))
+
+    claims.while_waiting_on("pkg.other", lambda: done.append("other"))
+    claims.while_waiting_on("pkg.kernel", failing)
+    claims.while_waiting_on("pkg.kernel", job)
+    t = threading.Thread(target=other_saves)
+    t.start()
+    try:
+        assert cache.load_overload(SIG, None) == "compiled there"
+    finally:
+        t.join()
+        claims._standby.pop("pkg.other", None)
+    assert done == ["failing", ("job", True)]
+    assert "pkg.kernel" not in claims._standby
+    # a second wait on it finds no work left
+    inner.saved.clear()
+    path.write_text(str(other_process.pid))
+    t = threading.Thread(target=other_saves)
+    t.start()
+    assert cache.load_overload(SIG, None) == "compiled there"
+    t.join()
+    assert done == ["failing", ("job", True)]
+
+
 def test_no_wait_lasts_past_the_limit(claimed, other_process, monkeypatch):
     _, cache, folder = claimed
     monkeypatch.setattr(claims, "WAIT_LIMIT", 0.2)
@@ -154,3 +199,23 @@ def test_a_claimed_kernel_compiles_and_runs_as_without_claims(numba_cache):
     assert seen == [[(name, str(os.getpid()))]]  # claimed while it compiled
     assert list(numba_cache.iterdir()) == []  # then saved and released
     assert disp.stats.cache_misses[(numba.float64,)] == 1
+
+
+def test_the_package_process_compiles_locate_first_while_it_waits_on_advance(monkeypatch):
+    """The work the package's process leaves for its wait on the helper's ``advance``: ``locate_first``
+    for the types of the loop's calls, registered once per process."""
+    import rockslide as rs
+    from rockslide import _compile_helper
+    from rockslide.integrate.hybrid import _make_run
+
+    monkeypatch.setattr(_compile_helper, "_shared", False)
+    monkeypatch.setattr(claims, "_standby", {})
+    run = _make_run(rs.preset("nozaki2009"), rs.Sine(11.0, 1.2), 1.0, "adaptive", None, None, None, None, 0.01, 1e-6, 1e-12, "compiled", None, None, None, False)  # fmt: skip
+    _compile_helper.share_the_chain(run)
+    _compile_helper.share_the_chain(run)
+    assert list(claims._standby) == ["rockslide.integrate.kernel.advance"]
+    (job,) = claims._standby["rockslide.integrate.kernel.advance"]
+    job()
+    _, (kernel, args) = run.stepping_calls()
+    assert kernel.py_func.__name__ == "locate_first"
+    assert tuple(numba.typeof(a) for a in args) in kernel.overloads

@@ -27,6 +27,7 @@ from __future__ import annotations
 import atexit
 import os
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -41,6 +42,30 @@ POLL = 0.02
 
 #: the claims this process holds, by kernel name
 _held: dict[str, Path] = {}
+#: work to do while waiting on a kernel the other process holds: by kernel name, jobs run
+#: once each (see :func:`while_waiting_on`)
+_standby: dict[str, list[Callable[[], Any]]] = {}
+
+
+def while_waiting_on(name: str, job: Callable[[], Any]) -> None:
+    """Run ``job`` (once) if this process comes to wait on kernel ``name`` held by the other.
+
+    The wait is otherwise idle: the package's process waits on the head of the
+    helper's chain (``advance``) while the helper compiles it, and can compile
+    a kernel the helper would compile next (``locate_first``) meanwhile.  A job
+    compiles as any first compilation does (its own misses are claimed); one
+    that fails leaves its kernel to be compiled when it is met.
+    """
+    _standby.setdefault(name, []).append(job)
+
+
+def _run_standby(name: str) -> None:
+    jobs = _standby.pop(name, [])
+    for job in jobs:
+        try:
+            job()
+        except Exception:  # nothing here is needed for correctness: the kernel compiles when met
+            pass
 
 
 def _holder(path: Path) -> int | None:
@@ -108,6 +133,9 @@ class ClaimedCache:
                 if time.monotonic() > deadline:
                     return None  # compile it here, unclaimed
                 waited = True
+                if self._name in _standby:
+                    _run_standby(self._name)
+                    continue  # (the kernel may have been saved meanwhile)
                 time.sleep(POLL)
                 cres = self._cache.load_overload(sig, target_context)
                 if cres is not None:

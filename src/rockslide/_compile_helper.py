@@ -5,10 +5,11 @@ rockslide._compile_helper``) when it has cleared the on-disk cache.  Numba
 compiles a kernel's callees before the kernel, so the compiled hybrid loop
 waits on its longest chain of callees: the rates, the stepping kernel
 ``advance`` and the event kernels (``locate_first`` and the event values).
-This process compiles that chain first (``advance`` and ``locate_first``
-for the types of the reference loop's calls, which the compiled loop's
+This process compiles that chain first (``advance``, then ``locate_first``
+unless the package's process has it, for the types of the reference loop's calls, which the compiled loop's
 calls share), then runs one short reference run (``engine="python"``),
-while the package's process compiles the impact laws and the switches.
+while the package's process compiles the impact laws and the switches,
+then, while it waits on ``advance``, ``locate_first`` (:func:`share_the_chain`).
 Each kernel is compiled by one of the two (:mod:`rockslide._claims`), and
 loaded by the other from Numba's on-disk cache.  Nothing here is needed
 for correctness: a run that finds a kernel not yet cached compiles it
@@ -30,6 +31,34 @@ def compile_longest_chain(model, exc) -> None:
     run = _make_run(model, exc, 1.0, "adaptive", None, None, None, None, 0.01, 1e-6, 1e-12, "python", None, None, None, False)
     for kernel, args in run.stepping_calls():
         kernel.compile(tuple(numba.typeof(a) for a in args))
+
+
+def share_the_chain(run) -> None:
+    """In the package's process: compile ``locate_first`` while it waits on the helper's ``advance``.
+
+    The package's process meets ``advance`` once it has compiled the impact laws
+    and the switches, and would wait idle until the helper has compiled it; the
+    helper would then compile ``locate_first``, which nothing else waits on.
+    Done in that wait instead, it is off the end of the chain.  Once per process.
+    """
+    global _shared
+    if _shared:
+        return
+    _shared = True
+    import numba
+
+    from ._claims import while_waiting_on
+    from .integrate import kernel as kn
+
+    def job() -> None:
+        (_, (kernel, args)) = run.stepping_calls()
+        kernel.compile(tuple(numba.typeof(a) for a in args))
+
+    f = kn.advance.py_func
+    while_waiting_on(f"{f.__module__}.{f.__qualname__}", job)
+
+
+_shared = False
 
 
 def main() -> None:
