@@ -10,6 +10,8 @@ import time
 
 import pandas as pd
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import rockslide as rs
 from rockslide.io import RunStore
@@ -221,3 +223,42 @@ def test_a_store_of_another_integrator_revision_is_not_resumed(tmp_path, monkeyp
     with pytest.raises(rs.ParameterError, match="numerics"):
         run_map(spec, out)
     assert len(run_map(spec, out, overwrite=True).rows) == len(first.rows)
+
+
+def _result_with(events):
+    """A Result holding ``events`` alone (what events_json reads)."""
+    from rockslide.integrate.result import Result
+
+    r = object.__new__(Result)
+    object.__setattr__(r, "events", events)
+    return r
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    st.lists(
+        st.tuples(
+            st.floats(allow_nan=True, allow_infinity=True) | st.sampled_from([0.0, -0.0, 1e-300, 5e-324, 1e16, 0.1]),
+            st.sampled_from(["impact", "uplift", "slip-onset", "overturn"]) | st.text(max_size=6),
+            st.none() | st.sampled_from(["A", "B"]) | st.text(max_size=4),
+        ),
+        max_size=30,
+    )
+)
+def test_events_text_of_a_row_is_what_json_writes(entries):
+    """A sweep row's events text, made from a pattern per kind and site, is json.dumps's text to the byte
+    (quotes, backslashes, % and non-ASCII in the names; negative zero, subnormal, large and non-finite times)."""
+    from rockslide.integrate.result import Event
+
+    r = _result_with([Event(t, kind, site) for t, kind, site in entries])
+    assert r.events_json() == json.dumps([{"t": t, "kind": kind, "site": site} for t, kind, site in entries])
+
+
+def test_events_text_of_real_runs_is_their_summary_as_json():
+    for model, exc in (
+        (rs.preset("housner-block", impact="housner"), rs.Sine(5.9, 1.5)),  # hundreds of impacts
+        (rs.preset("nozaki2009", slide=True), rs.Sine(11.0, 1.2)),
+    ):
+        r = rs.simulate(model, exc, 10.0, save_dt=-1.0)
+        assert len(r.events) > 40
+        assert r.events_json() == json.dumps(r.summary()["events"])

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -121,6 +122,11 @@ def _forces(rows, P, S, ekind, epar, etab, paper, out):
         out[i, 11] = V
 
 
+def _summary_events(events) -> list[dict]:
+    """The events as a summary lists them (and a sweep's row holds them, as JSON)."""
+    return [{"t": e.t, "kind": e.kind, "site": e.site} for e in events]
+
+
 @dataclass
 class Result:
     """Outcome of :func:`rockslide.simulate`, in the manner of ``solve_ivp``.
@@ -222,8 +228,27 @@ class Result:
             "n_rejected": int(st["n_rejected"]),
         }
         assert tuple(out) == SUMMARY_KEYS
-        out["events"] = [{"t": e.t, "kind": e.kind, "site": e.site} for e in self.events]
+        out["events"] = _summary_events(self.events)
         return out
+
+    def events_json(self) -> str:
+        """``json.dumps(self.summary()["events"])``, the same text, made in about half the time.
+
+        A sweep writes it for each run, and a run near a threshold logs hundreds
+        of events: here each is one ``repr`` of its time (what ``json.dumps``
+        writes for a finite float) between the text of its kind and site, made
+        once per pair.
+        """
+        tails: dict = {}
+        parts = []
+        for e in self.events:
+            if not math.isfinite(e.t):
+                return json.dumps(_summary_events(self.events))  # (NaN and the infinities as json writes them)
+            tail = tails.get((e.kind, e.site))
+            if tail is None:
+                tail = tails[e.kind, e.site] = f', "kind": {json.dumps(e.kind)}, "site": {json.dumps(e.site)}}}'
+            parts.append('{"t": ' + float.__repr__(e.t) + tail)
+        return "[" + ", ".join(parts) + "]"
 
     def plot(self, path=None, title=None):
         """theta(t) with the excitation, s1(t), lam_n and lam_t; returns the figure (written to ``path`` if given)."""

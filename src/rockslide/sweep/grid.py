@@ -125,7 +125,7 @@ def run_point(task: tuple) -> dict:
         res = simulate(model, Sine(a, f), duration, method=method, rtol=rtol, dt=dt, save_dt=-1.0)
         s = res.summary()
         row.update({k: s[k] for k in SUMMARY_KEYS})
-        row["events"] = json.dumps(s["events"])
+        row["events"] = res.events_json()
         row["class"] = classify(s)
     except Exception as exc:  # a failed run is recorded, never stops a sweep
         row.update({k: None for k in SUMMARY_KEYS})
