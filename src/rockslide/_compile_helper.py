@@ -6,10 +6,11 @@ compiles a kernel's callees before the kernel, so the compiled hybrid loop
 waits on its longest chain of callees: the rates, the stepping kernel
 ``advance`` and the event kernels (``locate_first`` and the event values).
 This process compiles that chain first (``advance``, then ``locate_first``
-unless the package's process has it, for the types of the reference loop's calls, which the compiled loop's
-calls share), then runs one short reference run (``engine="python"``),
-while the package's process compiles the impact laws and the switches,
-then, while it waits on ``advance``, ``locate_first`` (:func:`share_the_chain`).
+unless the package's process has it, for the types of the reference
+loop's calls, which the compiled loop's calls share), then runs one short
+reference run (``engine="python"``), while the package's process compiles
+the impact laws and the switches, then, while it waits on ``advance``,
+``locate_first`` (:func:`share_the_chain`).
 Each kernel is compiled by one of the two (:mod:`rockslide._claims`), and
 loaded by the other from Numba's on-disk cache.  Nothing here is needed
 for correctness: a run that finds a kernel not yet cached compiles it
