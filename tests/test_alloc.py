@@ -1,10 +1,14 @@
 """Work arrays on the stack of a kernel without reference counting, on the heap elsewhere (rockslide._alloc)."""
 
+import ast
+from pathlib import Path
+
 import numpy as np
 import pytest
 from numba import njit
 from numba.core.errors import NumbaError
 
+import rockslide
 from rockslide._alloc import B1, F8, I8, empty, full, ones, zeros
 from rockslide.integrate import kernel as kn
 from rockslide.integrate.solvers import Dop853
@@ -76,12 +80,105 @@ def test_stack_arrays_in_a_kernel_without_reference_counting():
     assert layout.tolist() == [3 * 8, 8, n * 4 * 8, 4 * 8, 8]
 
 
-def test_many_calls_do_not_grow_the_stack():
-    """Each call's arrays are freed as it returns: 10^5 calls of ~1 kB each would overflow a leaking stack."""
-    out, layout = np.zeros(7), np.zeros(5, dtype=np.int64)
-    for _ in range(100_000):
-        _on_stack(8, out, layout)
-    assert out[4] == 16
+def _calls(node):
+    """The names called in ``node``: ``f(...)`` and ``mod.f(...)`` both give ``f``, with whether
+    it is a bare name."""
+    for n in ast.walk(node):
+        if isinstance(n, ast.Call):
+            if isinstance(n.func, ast.Name):
+                yield n.func.id, True
+            elif isinstance(n.func, ast.Attribute):
+                yield n.func.attr, False
+
+
+def _alloc_sources():
+    """Per module of the package: its tree and the names it imports from rockslide._alloc."""
+    out = {}
+    for path in sorted(Path(rockslide.__file__).parent.rglob("*.py")):
+        tree = ast.parse(path.read_text())
+        names = {
+            a.asname or a.name
+            for n in ast.walk(tree)
+            if isinstance(n, ast.ImportFrom) and (n.module or "").endswith("_alloc")
+            for a in n.names
+        }
+        if path.name == "_alloc.py":
+            names |= {"empty", "full"}
+        out[path] = (tree, names)
+    return out
+
+
+def _njit_keywords(f):
+    """The keywords of ``f``'s ``@njit(...)`` decorator, None if it is not a kernel."""
+    for d in f.decorator_list:
+        if isinstance(d, ast.Call) and getattr(d.func, "id", "") == "njit":
+            return {k.arg: k.value for k in d.keywords}
+        if getattr(d, "id", "") == "njit":
+            return {}
+    return None
+
+
+def _returns_made(f, makes):
+    """Whether ``f`` returns what it made: a return holding a call of ``makes``, or a name bound to one."""
+    made = {
+        t.id
+        for n in ast.walk(f)
+        if isinstance(n, ast.Assign) and any(makes(name, bare) for name, bare in _calls(n.value))
+        for t in n.targets
+        if isinstance(t, ast.Name)
+    }
+    return any(
+        isinstance(n, ast.Return)
+        and n.value is not None
+        and (any(makes(name, bare) for name, bare in _calls(n.value)) or (isinstance(n.value, ast.Name) and n.value.id in made))
+        for n in ast.walk(f)
+    )
+
+
+#: rockslide._alloc's own makers (``np.zeros`` and the like are not theirs)
+_ALLOC = {"empty", "zeros", "ones", "full"}
+
+
+def _makes(name, bare, imported, constructors):
+    """Whether a call of ``name`` makes work arrays: one of _alloc's, by the name its module imports, or a
+    constructor of the package's (``mod.new_work()`` too)."""
+    return (bare and name in imported) or (name in constructors and (bare or name not in _ALLOC))
+
+
+def test_the_packages_constructors_keep_the_stack_rules():
+    """The rules of rockslide._alloc, read from the sources: a kernel that returns work arrays it
+    made (with empty, zeros, ones or full, or another such kernel) is inlined where it is called and
+    has no ``_nrt=False`` of its own, and no kernel makes work arrays inside a loop."""
+    funcs = [(f, names) for tree, names in _alloc_sources().values() for f in ast.walk(tree) if isinstance(f, ast.FunctionDef)]
+    kernels = [(f, names, kw) for f, names in funcs if (kw := _njit_keywords(f)) is not None]
+    constructors: set[str] = set()
+    while True:
+        more = {
+            f.name
+            for f, names, _ in kernels
+            if f.name not in constructors
+            and _returns_made(f, lambda name, bare, names=names, known=constructors: _makes(name, bare, names, known))
+        }
+        if not more:
+            break
+        constructors |= more
+    # (read from the package as it is: the compiled loop's work arrays, and _alloc's own)
+    assert {"new_work", "new_impact_work", "new_choose_work", "new_scratch", "new_bracket", "new_switch_work", "full"} <= constructors
+    assert "run_hybrid" not in constructors
+    for f, _, kw in kernels:
+        if f.name in constructors:
+            assert isinstance(kw.get("inline"), ast.Constant) and kw["inline"].value == "always", f.name
+            assert "_nrt" not in kw, f.name
+    in_loops = [
+        (f.name, name)
+        for f, names, _ in kernels
+        for loop in ast.walk(f)
+        if isinstance(loop, (ast.For, ast.While))
+        for stmt in loop.body + loop.orelse
+        for name, bare in _calls(stmt)
+        if _makes(name, bare, names, constructors)
+    ]
+    assert in_loops == []
 
 
 def test_heap_arrays_in_a_kernel_with_reference_counting():
@@ -122,8 +219,8 @@ def test_a_shape_must_be_integers():
         float_shape(2.5)
 
 
-def test_scratch_made_from_python_is_on_the_heap():
-    """A package constructor called from Python: heap arrays of the layout the loop makes on its stack."""
+def test_scratch_made_from_python_has_the_loops_layout_and_initial_values():
+    """A package constructor called from Python: the arrays, and their first values, that the loop makes on its stack."""
     solver = Dop853()
     tab = solver.tableau()
     sc = kn.new_scratch(tab, solver.n_sub)

@@ -109,9 +109,10 @@ def test_a_claim_whose_holder_has_gone_or_died_unreaped_is_taken_over(claimed):
     zombie.wait()
 
 
-def test_a_wait_on_a_kernel_runs_its_standby_work_once(claimed, other_process):
+def test_a_wait_on_a_kernel_runs_its_standby_work_once(claimed, other_process, monkeypatch):
     """While waiting on a kernel the other process holds, the work left for that wait is done, once;
     work for another kernel's wait, or that fails, changes nothing."""
+    monkeypatch.setattr(claims, "_standby", {})
     inner, cache, folder = claimed
     cache.load_overload(SIG, None)
     path = _claim_file(folder)
@@ -141,9 +142,8 @@ def test_a_wait_on_a_kernel_runs_its_standby_work_once(claimed, other_process):
         assert cache.load_overload(SIG, None) == "compiled there"
     finally:
         t.join()
-        claims._standby.pop("pkg.other", None)
     assert done == ["failing", ("job", True)]
-    assert "pkg.kernel" not in claims._standby
+    assert list(claims._standby) == ["pkg.other"]  # (its wait never came)
     # a second wait on it finds no work left
     inner.saved.clear()
     path.write_text(str(other_process.pid))
@@ -202,12 +202,17 @@ def test_a_claimed_kernel_compiles_and_runs_as_without_claims(numba_cache):
 
 
 def test_the_package_process_compiles_locate_first_while_it_waits_on_advance(monkeypatch):
-    """The work the package's process leaves for its wait on the helper's ``advance``: ``locate_first``
-    for the types of the loop's calls, registered once per process."""
+    """The work the package's process leaves for its wait on the helper's ``advance``, registered once
+    per process: ``locate_first`` for the very types of the compiled loop's call, so that the loop
+    then loads it (the kernel's cache holds one signature, the loop's)."""
+    import gc
+
     import rockslide as rs
     from rockslide import _compile_helper
     from rockslide.integrate.hybrid import _make_run
 
+    # the compiled loop compiled (or loaded) first: its call of locate_first is in the kernel's cache
+    rs.simulate(rs.preset("nozaki2009", slide=True), rs.Sine(11.0, 1.2), 1.0)
     monkeypatch.setattr(_compile_helper, "_shared", False)
     monkeypatch.setattr(claims, "_standby", {})
     run = _make_run(rs.preset("nozaki2009"), rs.Sine(11.0, 1.2), 1.0, "adaptive", None, None, None, None, 0.01, 1e-6, 1e-12, "compiled", None, None, None, False)  # fmt: skip
@@ -218,4 +223,10 @@ def test_the_package_process_compiles_locate_first_while_it_waits_on_advance(mon
     job()
     _, (kernel, args) = run.stepping_calls()
     assert kernel.py_func.__name__ == "locate_first"
-    assert tuple(numba.typeof(a) for a in args) in kernel.overloads
+    assert list(kernel.overloads) == [tuple(numba.typeof(a) for a in args)]
+    saved = {key[0] for key in kernel._cache._cache_file._load_index()}
+    assert saved == set(kernel.overloads)  # the job's types are the loop's: nothing new was saved
+    # a wait that never comes keeps no run alive
+    del run
+    gc.collect()
+    job()  # (nothing to do)

@@ -10,13 +10,15 @@ arrays and is one kernel.  An allocating wrapper around it would be a
 second kernel that Numba optimises and emits again with all the loop's
 code, some 2-3 s of a first compilation, after everything else.
 
-The rule that keeps a stack array valid: the constructors that call
-:func:`empty` are inlined where they are called (``inline="always"``), so
-that the stack is the caller's, and they are called once at a kernel's
-start, not in a loop.  Compiled as a kernel of its own (called from
-Python, or from a kernel with reference counting) a constructor makes its
-arrays on the heap.  Nothing keeps or returns a stack array beyond the
-call that made it.
+The rules that keep a stack array valid (``tests/test_alloc.py`` checks the
+package's sources for them): the constructors that call :func:`empty` are
+inlined where they are called (``inline="always"``, never ``_nrt=False`` of
+their own), so that the stack is the caller's, and a kernel without
+reference counting calls them once at its start, not in a loop (each call
+takes more of the stack until the kernel returns).  Called from Python a
+constructor is compiled as a kernel with reference counting, and inlined
+into one it takes that kernel's: its arrays are then on the heap.  Nothing
+keeps or returns a stack array beyond the call that made it.
 """
 
 from typing import Any

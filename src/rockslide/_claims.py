@@ -54,7 +54,11 @@ def while_waiting_on(name: str, job: Callable[[], Any]) -> None:
     helper's chain (``advance``) while the helper compiles it, and can compile
     a kernel the helper would compile next (``locate_first``) meanwhile.  A job
     compiles as any first compilation does (its own misses are claimed); one
-    that fails leaves its kernel to be compiled when it is met.
+    that fails leaves its kernel to be compiled when it is met.  The job runs
+    while this process holds the claims of the kernels it is compiling, so it
+    must need no kernel that calls one of those: the other process, compiling
+    that kernel, would wait on this one, which waits on it (the no-cycle rule
+    above).  ``locate_first`` calls nothing that calls the compiled loop.
     """
     _standby.setdefault(name, []).append(job)
 

@@ -46,14 +46,20 @@ def share_the_chain(run) -> None:
     if _shared:
         return
     _shared = True
+    import weakref
+
     import numba
 
     from ._claims import while_waiting_on
     from .integrate import kernel as kn
 
+    ref = weakref.ref(run)  # (a wait that never comes keeps no run alive)
+
     def job() -> None:
-        (_, (kernel, args)) = run.stepping_calls()
-        kernel.compile(tuple(numba.typeof(a) for a in args))
+        run = ref()
+        if run is not None:
+            (_, (kernel, args)) = run.stepping_calls()
+            kernel.compile(tuple(numba.typeof(a) for a in args))
 
     f = kn.advance.py_func
     while_waiting_on(f"{f.__module__}.{f.__qualname__}", job)

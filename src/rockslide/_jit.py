@@ -3,8 +3,8 @@
 A wrapper, not a new decorator: it passes every argument on, with two
 defaults of Numba's private options kept here, outside the type checker's
 view of Numba's public signature: ``_nrt=False`` where a kernel asks for it
-(a kernel that allocates nothing, compiled without Numba's reference
-counting: a third of the run time otherwise), and ``no_cfunc_wrapper=True``
+(a kernel that allocates nothing on the heap, compiled without Numba's
+reference counting: a third of the run time otherwise), and ``no_cfunc_wrapper=True``
 (no kernel is called through a C function pointer, and the wrapper costs
 about a tenth of a first compilation).
 

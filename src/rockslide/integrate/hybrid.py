@@ -398,8 +398,9 @@ class _Run:
         """The reference loop's calls of ``advance`` and ``locate_first`` as ``(kernel, arguments)``, not made.
 
         Arguments of the types of every such call (from the seated body at
-        rest): the compile helper (:mod:`rockslide._compile_helper`) compiles
-        the two kernels for them first.
+        rest): on a first compilation the compile helper
+        (:mod:`rockslide._compile_helper`) compiles the two kernels for them
+        first, and the package's process ``locate_first`` while it waits.
         """
         st = ContactState.seated()
         br, sc = kn.new_bracket(self.tab, self.ctl.n_sub), kn.new_scratch(self.tab, self.ctl.n_sub)

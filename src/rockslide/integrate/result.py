@@ -242,8 +242,9 @@ class Result:
         tails: dict = {}
         parts = []
         for e in self.events:
-            if not math.isfinite(e.t):
-                return json.dumps(_summary_events(self.events))  # (NaN and the infinities as json writes them)
+            if not (isinstance(e.t, float) and math.isfinite(e.t)):
+                # (NaN, the infinities, or a time that is not a float: as json writes them)
+                return json.dumps(_summary_events(self.events))
             tail = tails.get((e.kind, e.site))
             if tail is None:
                 tail = tails[e.kind, e.site] = f', "kind": {json.dumps(e.kind)}, "site": {json.dumps(e.site)}}}'

@@ -17,6 +17,8 @@ from ..kernel import Control, Tableau, pad_dense
 
 #: the smallest step (s): below it an adaptive step has failed
 H_MIN = 1e-14
+#: the most interior event samples a step may have
+N_SUB_MAX = 64
 
 
 #: the attributes that make a tableau, and the kernels' tableau of each solver class (with
@@ -50,7 +52,7 @@ class ExplicitRK:
     e3: np.ndarray | None = None
     n_step: int | None = None
     error_order = 0
-    #: event functions are sampled at this many interior points of a step
+    #: event functions are sampled at this many interior points of a step (0 .. N_SUB_MAX)
     n_sub = 4
 
     adaptive = False
@@ -94,6 +96,9 @@ class ExplicitRK:
 
     def control(self, excitation_step: float) -> Control:
         """The kernel's step control for an excitation's step bound."""
+        if not (isinstance(self.n_sub, int) and 0 <= self.n_sub <= N_SUB_MAX):
+            # (the compiled loop's work arrays, on its stack, are sized by it)
+            raise ParameterError("n_sub", self.n_sub, f"an integer from 0 to {N_SUB_MAX}")
         max_step = min(self.max_step, excitation_step) if self.adaptive else math.inf
         return Control(
             bool(self.adaptive), float(self.rtol), float(self.atol), float(max_step), H_MIN, int(self.n_sub),
