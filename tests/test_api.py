@@ -102,6 +102,15 @@ def test_simulate_rejects_bad_arguments():
         assert err.value.name == name
     with pytest.raises(rs.ParameterError, match="frequency"):
         rs.Sine(1.0, 0.0)
+    # a solver's event samples per step size the compiled loop's work arrays
+    from rockslide.integrate.solvers import Dop853
+
+    for n_sub in (-1, 65, 2.5):
+        wide = type("Wide", (Dop853,), {"n_sub": n_sub})()
+        with pytest.raises(rs.ParameterError) as err:
+            rs.simulate(m, rs.Sine(1.0, 1.0), 1.0, solver=wide)
+        assert err.value.name == "n_sub" and "0 to 64" in str(err.value)
+    assert rs.simulate(m, rs.Sine(1.0, 1.0), 1.0, solver=type("Dense", (Dop853,), {"n_sub": 64})()).status == "completed"
     with pytest.raises(rs.ParameterError, match="strictly increasing"):
         rs.Record([0.0, 0.0, 1.0], [0.0, 1.0, 2.0])
 
