@@ -202,31 +202,27 @@ def test_a_claimed_kernel_compiles_and_runs_as_without_claims(numba_cache):
 
 
 def test_the_package_process_compiles_locate_first_while_it_waits_on_advance(monkeypatch):
-    """The work the package's process leaves for its wait on the helper's ``advance``, registered once
-    per process: ``locate_first`` for the very types of the compiled loop's call, so that the loop
+    """The work the package's process leaves, as it starts the helper, for its wait on the helper's
+    ``advance``: ``locate_first`` for the very types of the compiled loop's call, so that the loop
     then loads it (the kernel's cache holds one signature, the loop's)."""
-    import gc
-
     import rockslide as rs
     from rockslide import _compile_helper
+    from rockslide.integrate import kernel as kn
     from rockslide.integrate.hybrid import _make_run
 
     # the compiled loop compiled (or loaded) first: its call of locate_first is in the kernel's cache
     rs.simulate(rs.preset("nozaki2009", slide=True), rs.Sine(11.0, 1.2), 1.0)
-    monkeypatch.setattr(_compile_helper, "_shared", False)
     monkeypatch.setattr(claims, "_standby", {})
-    run = _make_run(rs.preset("nozaki2009"), rs.Sine(11.0, 1.2), 1.0, "adaptive", None, None, None, None, 0.01, 1e-6, 1e-12, "compiled", None, None, None, False)  # fmt: skip
-    _compile_helper.share_the_chain(run)
-    _compile_helper.share_the_chain(run)
+    _compile_helper.share_the_chain()
+    # the name it waits on is the one advance's claims go by (see claim_misses)
+    f = kn.advance.py_func
+    assert _compile_helper.ADVANCE == f"{f.__module__}.{f.__qualname__}"
     assert list(claims._standby) == ["rockslide.integrate.kernel.advance"]
     (job,) = claims._standby["rockslide.integrate.kernel.advance"]
     job()
+    run = _make_run(rs.preset("nozaki2009"), rs.Sine(11.0, 1.2), 1.0, "adaptive", None, None, None, None, 0.01, 1e-6, 1e-12, "compiled", None, None, None, False)  # fmt: skip
     _, (kernel, args) = run.stepping_calls()
     assert kernel.py_func.__name__ == "locate_first"
     assert list(kernel.overloads) == [tuple(numba.typeof(a) for a in args)]
     saved = {key[0] for key in kernel._cache._cache_file._load_index()}
     assert saved == set(kernel.overloads)  # the job's types are the loop's: nothing new was saved
-    # a wait that never comes keeps no run alive
-    del run
-    gc.collect()
-    job()  # (nothing to do)

@@ -262,3 +262,5 @@ def test_events_text_of_real_runs_is_their_summary_as_json():
         r = rs.simulate(model, exc, 10.0, save_dt=-1.0)
         assert len(r.events) > 40
         assert r.events_json() == json.dumps(r.summary()["events"])
+        # (a sweep's row takes the summary without its events list, and the events as this text)
+        assert r.summary(events=False) == {k: v for k, v in r.summary().items() if k != "events"}

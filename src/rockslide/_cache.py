@@ -132,6 +132,9 @@ def _start_compile_helper() -> None:
         )  # fmt: skip
         os.write(fd, str(proc.pid).encode())
         claims_folder = CLAIMS
+        from ._compile_helper import share_the_chain
+
+        share_the_chain()
     except OSError:
         HELPER_PID.unlink(missing_ok=True)  # no second process: the first run compiles everything itself
     finally:

@@ -22,50 +22,46 @@ the old sources.
 from __future__ import annotations
 
 
-def compile_longest_chain(model, exc) -> None:
-    """Compile ``advance`` and ``locate_first`` for the types of the reference loop's calls (nothing is run)."""
+def _compile_stepping(model, exc, which: slice) -> None:
+    """Compile the stepping kernels ``which`` (of ``advance``, ``locate_first``) for the types of the
+    reference loop's calls (nothing is run)."""
     import numba
 
     from .integrate.hybrid import _make_run
 
     # (any valid run: only the types of its arguments matter here)
     run = _make_run(model, exc, 1.0, "adaptive", None, None, None, None, 0.01, 1e-6, 1e-12, "python", None, None, None, False)
-    for kernel, args in run.stepping_calls():
+    for kernel, args in run.stepping_calls()[which]:
         kernel.compile(tuple(numba.typeof(a) for a in args))
 
 
-def share_the_chain(run) -> None:
-    """In the package's process: compile ``locate_first`` while it waits on the helper's ``advance``.
+def compile_longest_chain(model, exc) -> None:
+    """Compile ``advance`` and ``locate_first`` for the types of the reference loop's calls (nothing is run)."""
+    _compile_stepping(model, exc, slice(None))
+
+
+def share_the_chain() -> None:
+    """In the package's process, as it starts the helper: compile ``locate_first`` while it waits on
+    the helper's ``advance``.
 
     The package's process meets ``advance`` once it has compiled the impact laws
     and the switches, and would wait idle until the helper has compiled it; the
     helper would then compile ``locate_first``, which nothing else waits on.
-    Done in that wait instead, it is off the end of the chain.  Once per process.
+    Done in that wait instead, it is off the end of the chain.  (Called while
+    the package is imported, before any kernel: ``advance`` is named here.)
     """
-    global _shared
-    if _shared:
-        return
-    _shared = True
-    import weakref
-
-    import numba
-
     from ._claims import while_waiting_on
-    from .integrate import kernel as kn
-
-    ref = weakref.ref(run)  # (a wait that never comes keeps no run alive)
 
     def job() -> None:
-        run = ref()
-        if run is not None:
-            (_, (kernel, args)) = run.stepping_calls()
-            kernel.compile(tuple(numba.typeof(a) for a in args))
+        from . import Sine, preset
 
-    f = kn.advance.py_func
-    while_waiting_on(f"{f.__module__}.{f.__qualname__}", job)
+        _compile_stepping(preset("nozaki2009"), Sine(11.0, 1.2), slice(1, 2))
+
+    while_waiting_on(ADVANCE, job)
 
 
-_shared = False
+#: the claim name (module and name) of the helper's head kernel, ``rockslide.integrate.kernel.advance``
+ADVANCE = "rockslide.integrate.kernel.advance"
 
 
 def main() -> None:

@@ -18,7 +18,6 @@ from functools import partial
 
 import numpy as np
 
-from .. import _cache
 from ..contact.geometry import body_point, closest_contact
 from ..contact.impact_kernels import REG_SLIDE, V_PLASTIC
 from ..dynamics.state import (
@@ -299,10 +298,6 @@ class _Run:
 
     # --- the compiled loop -------------------------------------------------------
     def _run_compiled(self, y, st: ContactState):
-        if _cache.claims_folder is not None:  # a first compilation on two cores
-            from .._compile_helper import share_the_chain  # (not at import: the helper runs as python -m)
-
-            share_the_chain(self)
         model = self.model
         law, plastic = model.impact.kernel(), model.impact.plastic().kernel()
         mu, mu0 = model.impact_friction

@@ -197,8 +197,9 @@ class Result:
     def t_first_slip(self) -> float | None:
         return self.first("slip-onset")
 
-    def summary(self) -> dict:
-        """Plain-type dict of the outcome (JSON-ready); keys :data:`SUMMARY_KEYS` and ``events``."""
+    def summary(self, events: bool = True) -> dict:
+        """Plain-type dict of the outcome (JSON-ready); keys :data:`SUMMARY_KEYS` and ``events``
+        (left out with ``events=False``: a sweep's row keeps them as :meth:`events_json`)."""
         impacts = [e for e in self.events if e.kind == "impact"]
         t_rock = self.t_rock
         t_ov = self.t_overturn
@@ -228,7 +229,8 @@ class Result:
             "n_rejected": int(st["n_rejected"]),
         }
         assert tuple(out) == SUMMARY_KEYS
-        out["events"] = _summary_events(self.events)
+        if events:
+            out["events"] = _summary_events(self.events)
         return out
 
     def events_json(self) -> str:

@@ -108,7 +108,7 @@ def run_record_point(task: tuple) -> dict:
         model = preset(name, slide=slide, **overrides)
         T = rec.t[-1] + 5.0 if duration is None else duration
         res = simulate(model, rec, T, method=method, save_dt=-1.0)
-        s = res.summary()
+        s = res.summary(events=False)
         row["pga"] = rec.pga
         row.update({k: s[k] for k in SUMMARY_KEYS})
         row["alpha"] = tipping_angle(model)
