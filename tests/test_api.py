@@ -238,6 +238,26 @@ def test_series_are_made_when_first_read_and_a_result_pickles_before_and_after()
         _ = res.no_such_series
 
 
+def test_events_are_made_when_first_read_and_a_result_pickles_before_and_after():
+    # the compiled loop's log rows become Event tuples on first reading, equal before and after pickling
+    res = rs.simulate(rs.preset("nozaki2009", slide=True), rs.Sine(11.0, 1.2), 3.0)
+    assert "events" not in res.__dict__
+    before = pickle.loads(pickle.dumps(res))
+    events = res.events
+    assert "events" in res.__dict__ and res.events is events
+    after = pickle.loads(pickle.dumps(res))
+    assert before.events == events == after.events
+    kinds = [e.kind for e in events]
+    assert kinds[:2] == ["uplift", "rocking"] and "impact" in kinds and "slip-onset" in kinds
+    impact = events[kinds.index("impact")]
+    # an impact's record: the paper's law keeps the rate (eta = 1), the impulse pushes, and
+    # the kinetic energy of the stopped slide is lost
+    assert impact.omega_after == pytest.approx(impact.omega_before, rel=1e-12) and impact.omega_before != 0.0
+    assert impact.impulse[0] > 0.0 and impact.energy_lost > 0.0 and impact.regime in ("stick", "slide")
+    assert all(isinstance(e.t, float) for e in events)
+    assert [e.t for e in events] == sorted(e.t for e in events)
+
+
 def test_a_result_made_with_its_series_keeps_them_and_refuses_what_makes_none():
     made = rs.simulate(rs.preset("housner-block"), rs.Sine(11.0, 1.2), 1.0)
     given = rs.Result(made.status, made.message, made.t_end, made.series, made.events, made.stats)
@@ -245,3 +265,6 @@ def test_a_result_made_with_its_series_keeps_them_and_refuses_what_makes_none():
     np.testing.assert_array_equal(pickle.loads(pickle.dumps(given)).theta, made.theta)
     with pytest.raises(TypeError, match="make_series"):
         rs.Result("completed", "", 1.0, 42.0, [], {})
+    with pytest.raises(TypeError, match="make_events"):
+        rs.Result("completed", "", 1.0, {}, 42.0, {})
+    assert rs.Result("completed", "", 1.0, {}, made.events, {}).events is made.events

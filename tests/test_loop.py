@@ -274,3 +274,21 @@ def test_a_smooth_switch_goes_on_with_its_step():
     assert restart_step(1e-4, 0.05, rock_a, slip_a, y_e, y) == -1e-4
     assert restart_step(1e-4, 0.05, rock_a, rock_b, y_e, y_e.copy()) == -1e-4
     assert restart_step(1e-4, 0.05, seated, rock_a, y_e, y_e.copy()) == -1e-4
+
+
+def test_a_log_filled_many_times_gives_the_events_of_one_fill(monkeypatch):
+    # the loop pauses whenever its event log is nearly full and goes on where it stopped:
+    # a log of 30 rows (a pause after every 6 to 30 events) gives the run of the default log
+    from rockslide.integrate import hybrid, loop
+
+    model, duration = rs.preset("nozaki2009", slide=True), 10.0
+    whole = rs.simulate(model, SINE, duration)
+    monkeypatch.setattr(hybrid, "LOG_ROWS", loop.LOG_MARGIN + 6)
+    calls = []
+    run_hybrid = loop.run_hybrid
+    monkeypatch.setattr(loop, "run_hybrid", lambda *a: calls.append(a[10].buf.shape[0]) or run_hybrid(*a))
+    pieces = rs.simulate(model, SINE, duration)
+    assert len(calls) >= len(whole.events) // 30 and set(calls) == {loop.LOG_MARGIN + 6}
+    assert len(whole.events) > 40
+    assert pieces.events == whole.events
+    assert pieces.summary() == whole.summary()

@@ -156,6 +156,8 @@ class _Run:
         #: per site: arm its gap event at once when a state starts with it touching
         self.touch_arm = np.ones(NSITE, dtype=np.bool_)
         self.events: list[Event] = []
+        #: the compiled loop's event rows (columns ``loop.LG_*``), in the order logged
+        self.log_rows: list[np.ndarray] = []
         self.rows: list[np.ndarray] = []
         self.stats = np.zeros(kn.NSTATS)
         # a run that saves no states (a sweep's summary-only run) needs no buffer
@@ -362,21 +364,18 @@ class _Run:
         return failure_message(self.model, outcome, int(fail[lp.FL_SITE]), float(fail[lp.FL_VALUE]), t)
 
     def flush_log(self):
-        """The compiled loop's event rows as :class:`Event` objects."""
+        """Keep the compiled loop's event rows (a copy: the loop writes its log again after a pause)."""
         n = int(self.lg.pos[0])
-        names = [self.site_name(k) for k in range(NSITE)]
-        kinds, make, append = lp.KINDS, Event._make, self.events.append
-        # (one conversion to Python floats for all rows: a float() per field costs more
-        # than the run's events; the columns in the order of loop.LG_T .. LG_REGIME,
-        # the fields in Event's order, without its keywords)
-        for t, kind, k, w0, w1, pn, pt, lost, regime in self.lg.buf[:n].tolist():
-            kind = kinds[int(kind)]
-            site = names[int(k)] if k >= 0 else None
-            if kind == "impact":
-                append(make((t, kind, site, w0, w1, (pn, pt), lost, "slide" if regime == REG_SLIDE else "stick")))
-            else:
-                append(make((t, kind, site, None, None, None, None, None)))
+        if n:
+            self.log_rows.append(self.lg.buf[:n].copy())
         self.lg.pos[0] = 0
+
+    def make_events(self):
+        """The run's events: as logged here, or ``events_from_log`` of the compiled loop's rows, made when first read."""
+        if not self.log_rows:
+            return self.events
+        rows = self.log_rows[0] if len(self.log_rows) == 1 else np.vstack(self.log_rows)
+        return partial(events_from_log, self.events, rows, tuple(s.name for s in self.model.sites))
 
     # --- the reference loop --------------------------------------------------------
     def _contact(self, st: ContactState, armed):
@@ -627,6 +626,23 @@ class _Run:
         raise AssertionError(f"unknown event {k}")
 
 
+def events_from_log(logged: list[Event], rows: np.ndarray, names: tuple) -> list[Event]:
+    """The events ``logged`` in Python, then those of the compiled loop's log ``rows`` (``names``: the sites')."""
+    events = list(logged)
+    kinds, make, append = lp.KINDS, Event._make, events.append
+    # (one conversion to Python floats for all rows: a float() per field costs more
+    # than the run's events; the columns in the order of loop.LG_T .. LG_REGIME,
+    # the fields in Event's order, without its keywords)
+    for t, kind, k, w0, w1, pn, pt, lost, regime in rows.tolist():
+        kind = kinds[int(kind)]
+        site = names[int(k)] if k >= 0 else None
+        if kind == "impact":
+            append(make((t, kind, site, w0, w1, (pn, pt), lost, "slide" if regime == REG_SLIDE else "stick")))
+        else:
+            append(make((t, kind, site, None, None, None, None, None)))
+    return events
+
+
 def _first_time(t, t_stat):
     """The earlier of an event's time (``None``: never) and a statistics slot's (NaN: never)."""
     times = [x for x in (t, None if math.isnan(t_stat) else float(t_stat)) if x is not None]
@@ -781,4 +797,4 @@ def simulate(
         "slip_distance": float(run.y_last[ISLIP]),
         "energy_residual": energy_residual(st),
     }
-    return Result(status, message, t_end, series, run.events, stats, model, run.exc, run.solver)
+    return Result(status, message, t_end, series, run.make_events(), stats, model, run.exc, run.solver)

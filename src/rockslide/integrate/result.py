@@ -136,14 +136,16 @@ class Result:
     arrays in :attr:`series` (and attributes of the same name), made from
     the saved states when first read (``make_series``: most runs of a
     sweep or a summary never read them, and they cost about a third of a
-    run); the event log is :attr:`events`.
+    run); the event log is :attr:`events`, a list of :class:`Event` made
+    when first read as well (``make_events``, or the list itself: a run's
+    own log rows become some fifty tuples in a tenth of the run's time).
     """
 
     status: str
     message: str
     t_end: float
     make_series: Callable[[], dict] = field(repr=False)
-    events: list
+    make_events: Callable[[], list] = field(repr=False)
     stats: dict
     model: object = field(repr=False, default=None)
     excitation: object = field(repr=False, default=None)
@@ -160,6 +162,17 @@ class Result:
             self.make_series = partial(dict, self.make_series)
         elif not callable(self.make_series):
             raise TypeError(f"make_series: a callable that returns the series, or a dict of them, not {self.make_series!r}")
+        if isinstance(self.make_events, list):
+            self.__dict__["events"] = self.make_events
+        elif not callable(self.make_events):
+            raise TypeError(f"make_events: a callable that returns the events, or a list of them, not {self.make_events!r}")
+
+    @cached_property
+    def events(self) -> list:
+        try:
+            return self.make_events()
+        except AttributeError as exc:
+            raise RuntimeError(f"the events could not be made: {exc}") from exc
 
     @cached_property
     def series(self) -> dict:
@@ -171,7 +184,7 @@ class Result:
 
     def __getattr__(self, name):
         # only the names of series, once there is something to make them from (not while unpickling)
-        if name.startswith("_") or name in ("series", "make_series") or "make_series" not in self.__dict__:
+        if name.startswith("_") or name in ("series", "make_series", "events", "make_events") or "make_series" not in self.__dict__:
             raise AttributeError(name)
         series = self.series
         if name in series:
