@@ -4,7 +4,8 @@ Prints two tables: runs per second of the same map (``nozaki2009`` with
 slide, 0.3-1.5 Hz by 0.3, 5-30 m/s^2 by 0.5, thresholds to 0.01) on one
 process and on all local cores, with every row written to a results store
 as it completes; and the Python work per run (model, setup, result, row,
-store) against the time of the run itself.
+store) against the time of the run itself: a third of the map's runs again,
+each one's time outside the compiled loop and its store append.
 Usage: python benchmarks/sweep.py [--workers N]
 """
 
@@ -17,30 +18,52 @@ import tempfile
 import time
 from pathlib import Path
 
+from rockslide.integrate import loop
 from rockslide.io import RunStore
 from rockslide.sweep import LocalExecutor, SerialExecutor, SweepSpec, axis, frequency_amplitude_map
 from rockslide.sweep.grid import run_point
 
 
-def overhead(repeats=200):
-    """Median wall time of run_point for a run of 1 ms (the Python work around a run) and of a store append."""
-    task = ("nozaki2009", True, {}, 1.2, 11.0, 1e-3, "adaptive", None, None, "grid")
-    run_point(task)
-    times = []
-    for _ in range(repeats):
+def overhead(spec, rows, step=3):
+    """The Python work around a run against the run itself, in the runs of the map.
+
+    Every ``step``-th run of the map again, its time inside the compiled loop
+    (``loop.run_hybrid``, timed around each call) taken from its whole time
+    (model, setup, the loop, result, row), then a store append of its row:
+    the Python work and the run it serves are measured in the same moment
+    (this machine's speed drifts from minute to minute).  Returns the mean
+    run, the mean Python work and the mean store append (s).
+    """
+    inside = [0.0]
+    run_hybrid = loop.run_hybrid
+
+    def timed(*args):
         t0 = time.perf_counter()
-        row = run_point(task)
-        times.append(time.perf_counter() - t0)
-    with tempfile.TemporaryDirectory() as d:
-        store = RunStore(Path(d) / "s", {"bench": 1})
-        t_store = []
-        for i in range(repeats):
-            row = dict(row, amplitude=float(i))
-            t0 = time.perf_counter()
-            store.append(row)
-            t_store.append(time.perf_counter() - t0)
-        store.close()
-    return statistics.median(times), statistics.mean(t_store)
+        try:
+            return run_hybrid(*args)
+        finally:
+            inside[0] += time.perf_counter() - t0
+
+    t_run, t_py, t_store = [], [], []
+    loop.run_hybrid = timed
+    try:
+        with tempfile.TemporaryDirectory() as d:
+            store = RunStore(Path(d) / "s", {"bench": 1})
+            for r in rows[::step]:
+                task = spec.task(r["frequency"], r["amplitude"], r["kind"])
+                inside[0] = 0.0
+                t0 = time.perf_counter()
+                row = run_point(task)
+                t1 = time.perf_counter()
+                store.append(row)
+                t2 = time.perf_counter()
+                t_run.append(t1 - t0)
+                t_py.append(t1 - t0 - inside[0])
+                t_store.append(t2 - t1)
+            store.close()
+    finally:
+        loop.run_hybrid = run_hybrid
+    return statistics.mean(t_run), statistics.mean(t_py), statistics.mean(t_store)
 
 
 def main():
@@ -63,13 +86,12 @@ def main():
     print(f"|{'-' * 14}|{'-' * 7}:|{'-' * 10}:|{'-' * 9}:|")
     for name, n, dt, _ in rows:
         print(f"| {name:<12} | {n:>6} | {dt:>9.2f} | {n / dt:>8.1f} |")
-    mean_run = statistics.mean(r["wall_time"] for r in rows[0][3].rows)
-    t_py, t_store = overhead()
+    mean_run, t_py, t_store = overhead(spec, rows[0][3].rows)
     print()
     print(f"| {'per run':<36} | {'ms':>7} |")
     print(f"|{'-' * 38}|{'-' * 8}:|")
     print(f"| {'mean run of the map (run_point)':<36} | {mean_run * 1e3:>7.3f} |")
-    print(f"| {'Python work: run_point of a 1-ms run':<36} | {t_py * 1e3:>7.3f} |")
+    print(f"| {'Python work around a run':<36} | {t_py * 1e3:>7.3f} |")
     print(f"| {'store append':<36} | {t_store * 1e3:>7.3f} |")
     print(f"| {'share of the run':<36} | {100 * (t_py + t_store) / mean_run:>6.1f}% |")
 

@@ -254,6 +254,45 @@ def test_events_text_of_a_row_is_what_json_writes(entries):
     assert r.events_json() == json.dumps([{"t": t, "kind": kind, "site": site} for t, kind, site in entries])
 
 
+@settings(max_examples=200, deadline=None)
+@given(
+    st.lists(
+        st.tuples(
+            st.floats(allow_nan=False, allow_infinity=False, width=32),
+            st.sampled_from(["impact", "uplift", "slip-onset", "overturn", "rocking"]),
+            st.none() | st.floats(min_value=0.0, max_value=1e6, allow_nan=False),
+        ),
+        max_size=30,
+    )
+)
+def test_a_summary_reads_the_event_columns_as_a_scan_of_the_events_would(entries):
+    """First times, counts and the impacts' energy from the columns equal a plain scan of the Event tuples."""
+    from rockslide.integrate.result import Event, EventLog
+
+    events = [Event(t, kind, "A", energy_lost=lost) for t, kind, lost in entries]
+    log = EventLog.of(events)
+    for kind in ("impact", "uplift", "slip-onset", "overturn", "rocking", "seated"):
+        times = [e.t for e in events if e.kind == kind]
+        assert log.first(kind) == (times[0] if times else None)
+        assert log.count(kind) == len(times)
+    total = 0.0
+    for e in events:
+        if e.kind == "impact" and e.energy_lost is not None:
+            total += e.energy_lost
+    assert log.impact_energy() == total
+
+
+def test_the_compiled_loops_rows_give_the_columns_of_their_events():
+    # the columns read from the rows at once are those of the Event tuples made from them
+    r = rs.simulate(rs.preset("housner-block", impact="housner"), rs.Sine(5.9, 1.5), 10.0, save_dt=-1.0)
+    from rockslide.integrate.result import EventLog, EventRows
+
+    assert isinstance(r.make_events, EventRows) and "events" not in r.__dict__
+    direct = r.event_log
+    assert direct.count("impact") > 300
+    assert direct == EventLog.of(r.events)
+
+
 def test_events_text_of_real_runs_is_their_summary_as_json():
     for model, exc in (
         (rs.preset("housner-block", impact="housner"), rs.Sine(5.9, 1.5)),  # hundreds of impacts

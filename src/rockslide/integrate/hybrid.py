@@ -19,7 +19,7 @@ from functools import partial
 import numpy as np
 
 from ..contact.geometry import body_point, closest_contact
-from ..contact.impact_kernels import REG_SLIDE, V_PLASTIC
+from ..contact.impact_kernels import V_PLASTIC
 from ..dynamics.state import (
     FLIGHT,
     IDI,
@@ -40,6 +40,7 @@ from ..errors import ParameterError, check_finite, check_positive
 from ..excitation import as_excitation
 from . import kernel as kn
 from . import loop as lp
+from .eventlog import EventRows
 from .events import (
     EV_FACE,
     EV_FALL,
@@ -75,6 +76,21 @@ ENERGY_TOL = 1e-3
 
 
 ENGINES = ("compiled", "python")
+
+# a run's arrays start as copies of these (a copy is made in a fraction of the time of a new array)
+_ALL_EVENTS = np.ones(NEV, dtype=np.bool_)
+_ALL_SITES = np.ones(NSITE, dtype=np.bool_)
+_NO_EVENTS = np.zeros(NEV, dtype=np.bool_)
+_SEATED = ContactState.seated()
+#: the impact laws' parameters as the compiled loop reads them (it never writes them), per law
+_LAW_PARS: dict[tuple, np.ndarray] = {}
+
+
+def _law_par(law: tuple) -> np.ndarray:
+    par = _LAW_PARS.get(law)
+    if par is None:
+        par = _LAW_PARS[law] = np.array(law[1] + (0.0,))
+    return par
 
 
 def _completed():
@@ -145,7 +161,7 @@ class _Run:
         self.save_dt = save_dt
         self.omega_rest = omega_rest
         self.xtol = xtol
-        self.enabled = np.ones(NEV, dtype=np.bool_)
+        self.enabled = _ALL_EVENTS.copy()
         if not model.slide:
             self.enabled[EV_FRIC : EV_FRIC + NSITE] = False
             self.enabled[EV_SEAT_SLIP] = False
@@ -154,7 +170,7 @@ class _Run:
             self.enabled[EV_FALL] = False
         self.bilateral_pulled = False
         #: per site: arm its gap event at once when a state starts with it touching
-        self.touch_arm = np.ones(NSITE, dtype=np.bool_)
+        self.touch_arm = _ALL_SITES.copy()
         self.events: list[Event] = []
         #: the compiled loop's event rows (columns ``loop.LG_*``), in the order logged
         self.log_rows: list[np.ndarray] = []
@@ -286,7 +302,9 @@ class _Run:
             self.log(t, "overturn", self.start_beyond)
             self.flush()
             return "overturned", _overturned(t) + " It started beyond its tipping angle.", t
-        st = ContactState.seated() if st is None else st
+        if st is None:
+            # (the compiled loop starts from copies of its state; the Python loop holds its own)
+            st = _SEATED if self.engine == "compiled" else ContactState.seated()
         if self.engine == "compiled":
             status, message, t = self._run_compiled(y, st)
         else:
@@ -306,10 +324,10 @@ class _Run:
         settings = lp.Settings(
             float(self.duration), float(self.xtol), float(self.solver.first_step()), float(self.omega_rest),
             bool(self.fall), bool(model.slide), float(self.chooser.acc_tol), int(law[0]),
-            np.array(law[1] + (0.0,)), int(plastic[0]), np.array(plastic[1] + (0.0,)), float(mu), float(mu0),
+            _law_par(law), int(plastic[0]), _law_par(plastic), float(mu), float(mu0),
             self.chooser.Mdiag,
         )  # fmt: skip
-        con = kn.Contact(st.cs.copy(), st.sig.copy(), st.feat.copy(), self.enabled, np.zeros(NEV, dtype=np.bool_), self.touch_arm)
+        con = kn.Contact(st.cs.copy(), st.sig.copy(), st.feat.copy(), self.enabled, _NO_EVENTS.copy(), self.touch_arm)
         self.lg = lp.Log(np.empty((LOG_ROWS, lp.LG_WIDTH)), np.zeros(1))  # (each row is written whole by _log)
         lps = np.zeros(lp.N_LP)
         lps[lp.LP_LAST_SWITCH] = -1.0
@@ -371,11 +389,12 @@ class _Run:
         self.lg.pos[0] = 0
 
     def make_events(self):
-        """The run's events: as logged here, or ``events_from_log`` of the compiled loop's rows, made when first read."""
+        """The run's events: the list logged here, or the compiled loop's :class:`EventRows`
+        (every event of a compiled run is in its rows; the tuples are made when first read)."""
         if not self.log_rows:
             return self.events
         rows = self.log_rows[0] if len(self.log_rows) == 1 else np.vstack(self.log_rows)
-        return partial(events_from_log, self.events, rows, tuple(s.name for s in self.model.sites))
+        return EventRows(rows, tuple(s.name for s in self.model.sites))
 
     # --- the reference loop --------------------------------------------------------
     def _contact(self, st: ContactState, armed):
@@ -624,23 +643,6 @@ class _Run:
             self.touch_arm[j] = len(self.impact_times) > n_impacts or new.cs[j] != OPEN
             return new, y
         raise AssertionError(f"unknown event {k}")
-
-
-def events_from_log(logged: list[Event], rows: np.ndarray, names: tuple) -> list[Event]:
-    """The events ``logged`` in Python, then those of the compiled loop's log ``rows`` (``names``: the sites')."""
-    events = list(logged)
-    kinds, make, append = lp.KINDS, Event._make, events.append
-    # (one conversion to Python floats for all rows: a float() per field costs more
-    # than the run's events; the columns in the order of loop.LG_T .. LG_REGIME,
-    # the fields in Event's order, without its keywords)
-    for t, kind, k, w0, w1, pn, pt, lost, regime in rows.tolist():
-        kind = kinds[int(kind)]
-        site = names[int(k)] if k >= 0 else None
-        if kind == "impact":
-            append(make((t, kind, site, w0, w1, (pn, pt), lost, "slide" if regime == REG_SLIDE else "stick")))
-        else:
-            append(make((t, kind, site, None, None, None, None, None)))
-    return events
 
 
 def _first_time(t, t_stat):

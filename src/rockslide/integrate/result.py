@@ -2,12 +2,10 @@
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import cached_property, partial
-from typing import NamedTuple
 
 import numpy as np
 
@@ -34,38 +32,9 @@ from ..dynamics.state import (
     s_index,
 )  # fmt: skip
 from ..excitation import exc_eval
+from .eventlog import Event as Event  # (re-exported: the records of Result.events)
+from .eventlog import EventLog, EventRows
 from .kernel import COL_CS, COL_FEAT, COL_SIG, energy_terms
-
-
-class Event(NamedTuple):
-    """One switch of the hybrid motion (an immutable record).
-
-    Impacts carry the angular velocity before and after, the impulse
-    ``(P_n, P_t)`` at the impacting site (N s), the kinetic energy removed
-    (J) and the regime (``"stick"`` or ``"slide"``).  (A named tuple: a run
-    near a threshold may log thousands of impacts, and a tuple is made in a
-    third of the time of a frozen class.)
-    """
-
-    t: float
-    kind: str
-    site: str | None = None
-    omega_before: float | None = None
-    omega_after: float | None = None
-    impulse: tuple | None = None
-    energy_lost: float | None = None
-    regime: str | None = None
-
-    def as_dict(self) -> dict:
-        d = {"t": self.t, "kind": self.kind, "site": self.site}
-        if self.omega_before is not None:
-            d["omega_before"] = self.omega_before
-            d["omega_after"] = self.omega_after
-        if self.impulse is not None:
-            d["impulse_n"], d["impulse_t"] = self.impulse
-            d["energy_lost"] = self.energy_lost
-            d["regime"] = self.regime
-        return d
 
 
 @njit(cache=True)
@@ -122,11 +91,6 @@ def _forces(rows, P, S, ekind, epar, etab, paper, out):
         out[i, 11] = V
 
 
-def _summary_events(events) -> list[dict]:
-    """The events as a summary lists them (and a sweep's row holds them, as JSON)."""
-    return [{"t": e.t, "kind": e.kind, "site": e.site} for e in events]
-
-
 @dataclass
 class Result:
     """Outcome of :func:`rockslide.simulate`, in the manner of ``solve_ivp``.
@@ -137,8 +101,10 @@ class Result:
     the saved states when first read (``make_series``: most runs of a
     sweep or a summary never read them, and they cost about a third of a
     run); the event log is :attr:`events`, a list of :class:`Event` made
-    when first read as well (``make_events``, or the list itself: a run's
-    own log rows become some fifty tuples in a tenth of the run's time).
+    when first read as well (``make_events``: the list itself, a callable
+    that makes it, or the compiled loop's :class:`EventRows`).  A summary
+    and the events text read the columns of :attr:`event_log`, which the
+    compiled loop's rows give without making the tuples.
     """
 
     status: str
@@ -175,6 +141,12 @@ class Result:
             raise RuntimeError(f"the events could not be made: {exc}") from exc
 
     @cached_property
+    def event_log(self) -> EventLog:
+        """The events' time, kind, site and impact energy as columns (what a summary reads)."""
+        made = self.__dict__.get("make_events")
+        return made.log() if isinstance(made, EventRows) else EventLog.of(self.events)
+
+    @cached_property
     def series(self) -> dict:
         try:
             return self.make_series()
@@ -184,7 +156,11 @@ class Result:
 
     def __getattr__(self, name):
         # only the names of series, once there is something to make them from (not while unpickling)
-        if name.startswith("_") or name in ("series", "make_series", "events", "make_events") or "make_series" not in self.__dict__:
+        if (
+            name.startswith("_")
+            or name in ("series", "make_series", "events", "make_events", "event_log")
+            or "make_series" not in self.__dict__
+        ):
             raise AttributeError(name)
         series = self.series
         if name in series:
@@ -193,10 +169,7 @@ class Result:
 
     # --- event queries -------------------------------------------------------
     def first(self, kind: str) -> float | None:
-        for e in self.events:
-            if e.kind == kind:
-                return e.t
-        return None
+        return self.event_log.first(kind)
 
     @property
     def t_overturn(self) -> float | None:
@@ -213,7 +186,7 @@ class Result:
     def summary(self, events: bool = True) -> dict:
         """Plain-type dict of the outcome (JSON-ready); keys :data:`SUMMARY_KEYS` and ``events``
         (left out with ``events=False``: a sweep's row keeps them as :meth:`events_json`)."""
-        impacts = [e for e in self.events if e.kind == "impact"]
+        log = self.event_log
         t_rock = self.t_rock
         t_ov = self.t_overturn
         st = self.stats
@@ -232,8 +205,8 @@ class Result:
             "t_first_slip": self.t_first_slip,
             "slid_on_both": self.first("sliding") is not None,
             "slip_distance": float(st["slip_distance"]),
-            "n_impacts": len(impacts),
-            "energy_lost_impacts": float(sum(e.energy_lost or 0.0 for e in impacts)),
+            "n_impacts": log.count("impact"),
+            "energy_lost_impacts": log.impact_energy(),
             "energy_residual": float(st["energy_residual"]),
             "max_constraint_residual": float(st["max_constraint_residual"]),
             "max_penetration": float(st["max_penetration"]),
@@ -243,28 +216,12 @@ class Result:
         }
         assert tuple(out) == SUMMARY_KEYS
         if events:
-            out["events"] = _summary_events(self.events)
+            out["events"] = log.as_dicts()
         return out
 
     def events_json(self) -> str:
-        """``json.dumps(self.summary()["events"])``, the same text, made in about half the time.
-
-        A sweep writes it for each run, and a run near a threshold logs hundreds
-        of events: here each is one ``repr`` of its time (what ``json.dumps``
-        writes for a finite float) between the text of its kind and site, made
-        once per pair.
-        """
-        tails: dict = {}
-        parts = []
-        for e in self.events:
-            if not (isinstance(e.t, float) and math.isfinite(e.t)):
-                # (NaN, the infinities, or a time that is not a float: as json writes them)
-                return json.dumps(_summary_events(self.events))
-            tail = tails.get((e.kind, e.site))
-            if tail is None:
-                tail = tails[e.kind, e.site] = f', "kind": {json.dumps(e.kind)}, "site": {json.dumps(e.site)}}}'
-            parts.append('{"t": ' + float.__repr__(e.t) + tail)
-        return "[" + ", ".join(parts) + "]"
+        """``json.dumps(self.summary()["events"])``, the same text (see :meth:`EventLog.json`)."""
+        return self.event_log.json()
 
     def plot(self, path=None, title=None):
         """theta(t) with the excitation, s1(t), lam_n and lam_t; returns the figure (written to ``path`` if given)."""

@@ -123,8 +123,8 @@ def run_point(task: tuple) -> dict:
         model, columns = _model_of(name, slide, _overrides_key(overrides))
         row.update(columns)
         res = simulate(model, Sine(a, f), duration, method=method, rtol=rtol, dt=dt, save_dt=-1.0)
-        s = res.summary(events=False)
-        row.update({k: s[k] for k in SUMMARY_KEYS})
+        s = res.summary(events=False)  # (its keys are SUMMARY_KEYS)
+        row.update(s)
         row["events"] = res.events_json()
         row["class"] = classify(s)
     except Exception as exc:  # a failed run is recorded, never stops a sweep

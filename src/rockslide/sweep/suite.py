@@ -108,9 +108,9 @@ def run_record_point(task: tuple) -> dict:
         model = preset(name, slide=slide, **overrides)
         T = rec.t[-1] + 5.0 if duration is None else duration
         res = simulate(model, rec, T, method=method, save_dt=-1.0)
-        s = res.summary(events=False)
+        s = res.summary(events=False)  # (its keys are SUMMARY_KEYS)
         row["pga"] = rec.pga
-        row.update({k: s[k] for k in SUMMARY_KEYS})
+        row.update(s)
         row["alpha"] = tipping_angle(model)
     except Exception as exc:  # a failed run is recorded, never stops a suite
         row.update({"pga": math.nan, "alpha": math.nan})
