@@ -290,7 +290,12 @@ def test_the_compiled_loops_rows_give_the_columns_of_their_events():
     assert isinstance(r.make_events, EventRows) and "events" not in r.__dict__
     direct = r.event_log
     assert direct.count("impact") > 300
-    assert direct == EventLog.of(r.events)
+    made = EventLog.of(r.events)
+    assert (direct.t, direct.kind, direct.site) == (made.t, made.kind, made.site)
+    # (an event other than an impact has no energy: None in the tuple, NaN in the rows)
+    impacts = [i for i, k in enumerate(made.kind) if k == "impact"]
+    assert [direct.lost[i] for i in impacts] == [made.lost[i] for i in impacts]
+    assert direct.impact_energy() == made.impact_energy() > 0.0
 
 
 def test_events_text_of_real_runs_is_their_summary_as_json():
