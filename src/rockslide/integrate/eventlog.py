@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import json
 import math
+from functools import lru_cache
 from itertools import compress
 from typing import NamedTuple
 
@@ -52,6 +53,14 @@ class Event(NamedTuple):
             d["energy_lost"] = self.energy_lost
             d["regime"] = self.regime
         return d
+
+
+@lru_cache(maxsize=1024)
+def _pattern(pair: tuple) -> str:
+    """An event's text with its time left to ``%r``, for a ``(kind, site)`` pair (a run's few pairs recur in every run)."""
+    kind, site = pair
+    tail = f', "kind": {json.dumps(kind)}, "site": {json.dumps(site)}}}'
+    return '{"t": %r' + tail.replace("%", "%%")
 
 
 class EventLog(NamedTuple):
@@ -93,18 +102,14 @@ class EventLog(NamedTuple):
         A sweep writes it for each run, and a run near a threshold logs hundreds
         of events: here each is its time formatted by ``%r`` (``repr``, what
         ``json.dumps`` writes for a finite float) into a pattern of the text of
-        its kind and site, made once per pair.
+        its kind and site (:func:`_pattern`, made once per pair in a process).
         """
         ts = self.t
         if not (set(map(type, ts)) <= {float} and all(map(math.isfinite, ts))):
             # (NaN, the infinities, or a time that is not a float: as json writes them)
             return json.dumps(self.as_dicts())
-        patterns: dict = {}
-        for pair in set(zip(self.kind, self.site, strict=True)):
-            kind, site = pair
-            tail = f', "kind": {json.dumps(kind)}, "site": {json.dumps(site)}}}'
-            patterns[pair] = '{"t": %r' + tail.replace("%", "%%")
-        return "[" + ", ".join(map(str.__mod__, map(patterns.__getitem__, zip(self.kind, self.site, strict=True)), ts)) + "]"
+        pairs = zip(self.kind, self.site, strict=True)
+        return "[" + ", ".join(map(str.__mod__, map(_pattern, pairs), ts)) + "]"
 
 
 class EventRows:
@@ -134,12 +139,13 @@ class EventRows:
         return events
 
     def log(self) -> EventLog:
-        cols = self.rows.T.tolist()
+        rows = self.rows
+        t, kind, site = rows[:, (LG_T, LG_KIND, LG_SITE)].T.tolist()
         # (a site index of -1, the body, reads the None after the names)
         sites = (*self.names, None)
         return EventLog(
-            cols[LG_T],
-            list(map(KINDS.__getitem__, map(int, cols[LG_KIND]))),
-            list(map(sites.__getitem__, map(int, cols[LG_SITE]))),
-            cols[LG_LOST],
+            t,
+            list(map(KINDS.__getitem__, map(int, kind))),
+            list(map(sites.__getitem__, map(int, site))),
+            rows[:, LG_LOST].tolist(),
         )
