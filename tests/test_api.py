@@ -258,6 +258,18 @@ def test_events_are_made_when_first_read_and_a_result_pickles_before_and_after()
     assert [e.t for e in events] == sorted(e.t for e in events)
 
 
+def test_a_maker_that_fails_inside_is_reported_as_such_not_as_a_missing_attribute():
+    def broken():
+        return None.rows  # an AttributeError inside the maker
+
+    r = rs.Result("completed", "", 1.0, broken, broken, {})
+    for name in ("series", "events"):
+        with pytest.raises(RuntimeError, match=f"the {name} could not be made"):
+            getattr(r, name)
+    with pytest.raises(RuntimeError, match="the series could not be made"):
+        _ = r.theta  # a series' name
+
+
 def test_a_result_made_with_its_series_keeps_them_and_refuses_what_makes_none():
     made = rs.simulate(rs.preset("housner-block"), rs.Sine(11.0, 1.2), 1.0)
     given = rs.Result(made.status, made.message, made.t_end, made.series, made.events, made.stats)

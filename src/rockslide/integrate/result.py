@@ -133,12 +133,17 @@ class Result:
         elif not callable(self.make_events):
             raise TypeError(f"make_events: a callable that returns the events, or a list of them, not {self.make_events!r}")
 
+    @staticmethod
+    def _made(what: str, make: Callable):
+        try:
+            return make()
+        except AttributeError as exc:
+            # (an AttributeError inside a cached property would send Python to __getattr__ for its name)
+            raise RuntimeError(f"the {what} could not be made: {exc}") from exc
+
     @cached_property
     def events(self) -> list:
-        try:
-            return self.make_events()
-        except AttributeError as exc:
-            raise RuntimeError(f"the events could not be made: {exc}") from exc
+        return self._made("events", self.make_events)
 
     @cached_property
     def event_log(self) -> EventLog:
@@ -148,11 +153,7 @@ class Result:
 
     @cached_property
     def series(self) -> dict:
-        try:
-            return self.make_series()
-        except AttributeError as exc:
-            # (an AttributeError here would send Python to __getattr__ for "series")
-            raise RuntimeError(f"the series could not be made: {exc}") from exc
+        return self._made("series", self.make_series)
 
     def __getattr__(self, name):
         # only the names of series, once there is something to make them from (not while unpickling)
