@@ -83,12 +83,16 @@ _ALL_SITES = np.ones(NSITE, dtype=np.bool_)
 _NO_EVENTS = np.zeros(NEV, dtype=np.bool_)
 _SEATED = ContactState.seated()
 #: the impact laws' parameters as the compiled loop reads them (it never writes them), per law
+#: (at most LAW_PARS_KEPT: a sweep over a law's parameter makes a new one per run)
 _LAW_PARS: dict[tuple, np.ndarray] = {}
+LAW_PARS_KEPT = 64
 
 
 def _law_par(law: tuple) -> np.ndarray:
     par = _LAW_PARS.get(law)
     if par is None:
+        if len(_LAW_PARS) >= LAW_PARS_KEPT:
+            _LAW_PARS.clear()
         par = _LAW_PARS[law] = np.array(law[1] + (0.0,))
     return par
 
