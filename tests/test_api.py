@@ -280,14 +280,3 @@ def test_a_result_made_with_its_series_keeps_them_and_refuses_what_makes_none():
     with pytest.raises(TypeError, match="make_events"):
         rs.Result("completed", "", 1.0, {}, 42.0, {})
     assert rs.Result("completed", "", 1.0, {}, made.events, {}).events is made.events
-
-
-def test_the_packed_impact_laws_are_kept_within_a_bound():
-    # a sweep over a law's parameter packs a new one per run: the kept ones stay bounded
-    from rockslide.integrate import hybrid
-
-    model = rs.preset("housner-block")
-    for i in range(hybrid.LAW_PARS_KEPT + 10):
-        r = rs.simulate(model.with_(impact=f"newton:{0.1 + 0.001 * i}"), rs.Sine(1.0, 1.0), 0.01)
-        assert r.success
-        assert 0 < len(hybrid._LAW_PARS) <= hybrid.LAW_PARS_KEPT

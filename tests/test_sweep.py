@@ -229,9 +229,7 @@ def _result_with(events):
     """A Result holding ``events`` alone (what events_json reads)."""
     from rockslide.integrate.result import Result
 
-    r = object.__new__(Result)
-    object.__setattr__(r, "events", events)
-    return r
+    return Result("completed", "", 0.0, {}, events, {})
 
 
 @settings(max_examples=200, deadline=None)

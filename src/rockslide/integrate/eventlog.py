@@ -97,7 +97,7 @@ class EventLog(NamedTuple):
         return [{"t": t, "kind": k, "site": s} for t, k, s in zip(self.t, self.kind, self.site, strict=True)]
 
     def json(self) -> str:
-        """``json.dumps(self.as_dicts())``, the same text, made in about a third of the time.
+        """``json.dumps(self.as_dicts())``, the same text, made in two thirds of the time (0.51 against 0.76 ms for 660 events).
 
         A sweep writes it for each run, and a run near a threshold logs hundreds
         of events: here each is its time formatted by ``%r`` (``repr``, what

@@ -81,20 +81,6 @@ ENGINES = ("compiled", "python")
 _ALL_EVENTS = np.ones(NEV, dtype=np.bool_)
 _ALL_SITES = np.ones(NSITE, dtype=np.bool_)
 _NO_EVENTS = np.zeros(NEV, dtype=np.bool_)
-_SEATED = ContactState.seated()
-#: the impact laws' parameters as the compiled loop reads them (it never writes them), per law
-#: (at most LAW_PARS_KEPT: a sweep over a law's parameter makes a new one per run)
-_LAW_PARS: dict[tuple, np.ndarray] = {}
-LAW_PARS_KEPT = 64
-
-
-def _law_par(law: tuple) -> np.ndarray:
-    par = _LAW_PARS.get(law)
-    if par is None:
-        if len(_LAW_PARS) >= LAW_PARS_KEPT:
-            _LAW_PARS.clear()
-        par = _LAW_PARS[law] = np.array(law[1] + (0.0,))
-    return par
 
 
 def _completed():
@@ -306,9 +292,7 @@ class _Run:
             self.log(t, "overturn", self.start_beyond)
             self.flush()
             return "overturned", _overturned(t) + " It started beyond its tipping angle.", t
-        if st is None:
-            # (the compiled loop starts from copies of its state; the Python loop holds its own)
-            st = _SEATED if self.engine == "compiled" else ContactState.seated()
+        st = ContactState.seated() if st is None else st
         if self.engine == "compiled":
             status, message, t = self._run_compiled(y, st)
         else:
@@ -328,7 +312,7 @@ class _Run:
         settings = lp.Settings(
             float(self.duration), float(self.xtol), float(self.solver.first_step()), float(self.omega_rest),
             bool(self.fall), bool(model.slide), float(self.chooser.acc_tol), int(law[0]),
-            _law_par(law), int(plastic[0]), _law_par(plastic), float(mu), float(mu0),
+            np.array(law[1] + (0.0,)), int(plastic[0]), np.array(plastic[1] + (0.0,)), float(mu), float(mu0),
             self.chooser.Mdiag,
         )  # fmt: skip
         con = kn.Contact(st.cs.copy(), st.sig.copy(), st.feat.copy(), self.enabled, _NO_EVENTS.copy(), self.touch_arm)

@@ -148,8 +148,7 @@ class Result:
     @cached_property
     def event_log(self) -> EventLog:
         """The events' time, kind, site and impact energy as columns (what a summary reads)."""
-        made = self.__dict__.get("make_events")
-        return made.log() if isinstance(made, EventRows) else EventLog.of(self.events)
+        return self.make_events.log() if isinstance(self.make_events, EventRows) else EventLog.of(self.events)
 
     @cached_property
     def series(self) -> dict:
@@ -188,8 +187,9 @@ class Result:
         """Plain-type dict of the outcome (JSON-ready); keys :data:`SUMMARY_KEYS` and ``events``
         (left out with ``events=False``: a sweep's row keeps them as :meth:`events_json`)."""
         log = self.event_log
-        t_rock = self.t_rock
-        t_ov = self.t_overturn
+        t_rock = log.first("rocking")
+        t_ov = log.first("overturn")
+        t_slip = log.first("slip-onset")
         st = self.stats
         out = {
             "status": self.status,
@@ -202,9 +202,9 @@ class Result:
             "t_static_limit": st.get("t_static_limit"),
             "max_abs_theta": float(st["max_abs_theta"]),
             "t_max_abs_theta": float(st["t_max_abs_theta"]),
-            "slipped": self.t_first_slip is not None,
-            "t_first_slip": self.t_first_slip,
-            "slid_on_both": self.first("sliding") is not None,
+            "slipped": t_slip is not None,
+            "t_first_slip": t_slip,
+            "slid_on_both": log.first("sliding") is not None,
             "slip_distance": float(st["slip_distance"]),
             "n_impacts": log.count("impact"),
             "energy_lost_impacts": log.impact_energy(),
