@@ -280,8 +280,8 @@ def test_a_summary_reads_the_event_columns_as_a_scan_of_the_events_would(entries
     assert log.impact_energy() == total
 
 
-def test_the_compiled_loops_rows_give_the_columns_of_their_events():
-    # the columns read from the rows at once are those of the Event tuples made from them
+def test_the_compiled_loops_rows_give_the_log_of_their_events():
+    # the log read from the rows at once is that of the Event tuples made from them
     r = rs.simulate(rs.preset("housner-block", impact="housner"), rs.Sine(5.9, 1.5), 10.0, save_dt=-1.0)
     from rockslide.integrate.result import EventLog, EventRows
 
@@ -289,11 +289,18 @@ def test_the_compiled_loops_rows_give_the_columns_of_their_events():
     direct = r.event_log
     assert direct.count("impact") > 300
     made = EventLog.of(r.events)
-    assert (direct.t, direct.kind, direct.site) == (made.t, made.kind, made.site)
+    assert direct.as_dicts() == made.as_dicts() == [{"t": e.t, "kind": e.kind, "site": e.site} for e in r.events]
+    for kind in set(e.kind for e in r.events) | {"seated", "no-such-kind"}:
+        times = [e.t for e in r.events if e.kind == kind]
+        assert direct.first(kind) == made.first(kind) == (times[0] if times else None)
+        assert direct.count(kind) == made.count(kind) == len(times)
     # (an event other than an impact has no energy: None in the tuple, NaN in the rows)
-    impacts = [i for i, k in enumerate(made.kind) if k == "impact"]
-    assert [direct.lost[i] for i in impacts] == [made.lost[i] for i in impacts]
-    assert direct.impact_energy() == made.impact_energy() > 0.0
+    total = 0.0
+    for e in r.events:
+        if e.kind == "impact":
+            total += e.energy_lost
+    assert direct.impact_energy() == made.impact_energy() == total > 0.0
+    assert direct.json() == made.json() == json.dumps(direct.as_dicts())
 
 
 def test_events_text_of_real_runs_is_their_summary_as_json():

@@ -1,13 +1,14 @@
-"""A run's events: the :class:`Event` records, and the columns a summary reads.
+"""A run's events: the :class:`Event` records, and the log a summary reads.
 
 The compiled loop logs its events as rows of numbers (:class:`EventRows`:
 columns ``loop.LG_*``, kinds ``loop.KINDS``, sites by index); the Python
 loop logs :class:`Event` tuples.  Either way a result reads its summary's
 times and counts, and a sweep row its events text, from one
-:class:`EventLog` of four columns: the compiled loop's rows become the
-columns with a few list operations, and the ``Event`` tuples (a Python
-object per event, most of a sweep's work per event) are made only when
-``Result.events`` is read.
+:class:`EventLog` of such rows (the Python loop's tuples are written into
+rows): the first time and the count of every kind and the impacts' energy
+are found in one compiled pass over them, and the events text is each
+row's time put into the text of its kind and site.  The ``Event`` tuples
+(a Python object per event) are made only when ``Result.events`` is read.
 """
 
 from __future__ import annotations
@@ -15,13 +16,13 @@ from __future__ import annotations
 import json
 import math
 from functools import lru_cache
-from itertools import compress
 from typing import NamedTuple
 
 import numpy as np
 
+from .._jit import njit
 from ..contact.impact_kernels import REG_SLIDE
-from .loop import KINDS, LG_KIND, LG_LOST, LG_SITE, LG_T
+from .loop import K_IMPACT, KINDS, LG_KIND, LG_LOST, LG_SITE, LG_T, LG_WIDTH
 
 
 class Event(NamedTuple):
@@ -55,61 +56,126 @@ class Event(NamedTuple):
         return d
 
 
-@lru_cache(maxsize=1024)
-def _pattern(pair: tuple) -> str:
-    """An event's text with its time left to ``%r``, for a ``(kind, site)`` pair (a run's few pairs recur in every run)."""
-    kind, site = pair
-    tail = f', "kind": {json.dumps(kind)}, "site": {json.dumps(site)}}}'
-    return '{"t": %r' + tail.replace("%", "%%")
+#: a site index of the rows that is the body (no site)
+BODY_SITE = -1
 
 
-class EventLog(NamedTuple):
-    """The events as columns (lists, in the order logged): time, kind, site (``None``: the body) and,
-    for an impact, the energy it removed (``None`` or NaN elsewhere)."""
+@njit("void(f8[:, ::1], i8, f8[::1], i8[::1])", cache=True, _nrt=False)
+def _digest(rows, n_sites, out, codes):
+    """What a summary reads of the event rows, in one pass over them.
 
-    t: list
-    kind: list
-    site: list
-    lost: list
+    With ``nk = (out.size - 2) // 2`` kinds: ``out[i]`` the time of the first
+    event of kind ``i`` (NaN: none), ``out[nk + i]`` their count,
+    ``out[2 nk]`` the energy removed by the impacts (summed in the order they
+    came; an impact without it, NaN, adds nothing) and ``out[2 nk + 1]`` 1
+    if every time is finite (else 0).  ``codes[i]``: the row's kind and site
+    as one index, ``kind (n_sites + 1) + site`` (the body, site -1, is
+    ``n_sites``), the entry of its text in :func:`_patterns`.
+    """
+    nk = (out.shape[0] - 2) // 2
+    for i in range(nk):
+        out[i] = math.nan
+        out[nk + i] = 0.0
+    lost = 0.0
+    finite = 1.0
+    for r in range(rows.shape[0]):
+        t = rows[r, LG_T]
+        kind = int(rows[r, LG_KIND])
+        site = int(rows[r, LG_SITE])
+        if math.isnan(out[kind]):
+            out[kind] = t
+        out[nk + kind] += 1.0
+        if kind == K_IMPACT and not math.isnan(rows[r, LG_LOST]):
+            lost += rows[r, LG_LOST]
+        if not math.isfinite(t):
+            finite = 0.0
+        codes[r] = kind * (n_sites + 1) + (site if site >= 0 else n_sites)
+    out[2 * nk] = lost
+    out[2 * nk + 1] = finite
+
+
+@lru_cache(maxsize=256)
+def _patterns(kinds: tuple, sites: tuple) -> np.ndarray:
+    """Each (kind, site)'s text of an event with its time left to ``%r``, at the index of
+    :func:`_digest`'s codes (made once per process for a model's sites: ``json.dumps`` of
+    a name costs microseconds, and the pairs recur in every run)."""
+    out = np.empty(len(kinds) * len(sites), dtype=object)
+    for i, kind in enumerate(kinds):
+        for j, site in enumerate(sites):
+            tail = f', "kind": {json.dumps(kind)}, "site": {json.dumps(site)}}}'
+            out[i * len(sites) + j] = '{"t": %r' + tail.replace("%", "%%")
+    return out
+
+
+class EventLog:
+    """The events as rows of numbers (columns ``loop.LG_*``) with the names their kinds and sites index
+    (``sites`` ends with ``None``, the body), and what a summary reads of them, found in one compiled
+    pass (:func:`_digest`) when the log is made."""
+
+    __slots__ = ("rows", "kinds", "sites", "_codes", "_digest", "_plain")
+
+    def __init__(self, rows: np.ndarray, kinds: tuple, sites: tuple, plain: bool = True):
+        self.rows, self.kinds, self.sites = rows, kinds, sites
+        out = np.empty(2 * len(kinds) + 2)
+        self._codes = np.empty(rows.shape[0], dtype=np.int64)
+        _digest(rows, len(sites) - 1, out, self._codes)
+        self._digest = out.tolist()
+        #: every time a finite float (else the text is json.dumps's own)
+        self._plain = plain and self._digest[-1] == 1.0
 
     @classmethod
     def of(cls, events) -> EventLog:
-        """The columns of a list of :class:`Event`."""
-        return cls([e.t for e in events], [e.kind for e in events], [e.site for e in events], [e.energy_lost for e in events])
+        """The log of a list of :class:`Event` (kinds beyond ``loop.KINDS`` and its sites' names
+        indexed in the order they come)."""
+        kinds, sites = list(KINDS), []
+        rows = np.full((len(events), LG_WIDTH), math.nan)
+        for r, e in enumerate(events):
+            if e.kind not in kinds:
+                kinds.append(e.kind)
+            if e.site is not None and e.site not in sites:
+                sites.append(e.site)
+            rows[r, LG_T] = e.t
+            rows[r, LG_KIND] = kinds.index(e.kind)
+            rows[r, LG_SITE] = BODY_SITE if e.site is None else sites.index(e.site)
+            if e.energy_lost is not None:
+                rows[r, LG_LOST] = e.energy_lost
+        plain = all(type(e.t) is float for e in events)
+        return cls(rows, tuple(kinds), (*sites, None), plain)
 
     def first(self, kind: str) -> float | None:
         """The time of the first event of ``kind`` (``None``: none)."""
-        try:
-            return self.t[self.kind.index(kind)]
-        except ValueError:
+        if kind not in self.kinds:
             return None
+        t = self._digest[self.kinds.index(kind)]
+        return None if math.isnan(t) else t
 
     def count(self, kind: str) -> int:
-        return self.kind.count(kind)
+        return int(self._digest[len(self.kinds) + self.kinds.index(kind)]) if kind in self.kinds else 0
 
     def impact_energy(self) -> float:
         """The kinetic energy removed by all the impacts (J), summed in the order they came
         (an impact without it adds nothing)."""
-        return float(sum(filter(None, compress(self.lost, map("impact".__eq__, self.kind)))))
+        return self._digest[2 * len(self.kinds)]
 
     def as_dicts(self) -> list[dict]:
         """The events as a summary lists them (and a sweep's row holds them, as JSON)."""
-        return [{"t": t, "kind": k, "site": s} for t, k, s in zip(self.t, self.kind, self.site, strict=True)]
+        kinds, sites = self.kinds, self.sites
+        rows = self.rows[:, (LG_T, LG_KIND, LG_SITE)].tolist()
+        return [{"t": t, "kind": kinds[int(k)], "site": sites[int(s)]} for t, k, s in rows]
 
     def json(self) -> str:
-        """``json.dumps(self.as_dicts())``, the same text, made in two thirds of the time (0.51 against 0.76 ms for 660 events).
+        """``json.dumps(self.as_dicts())``, the same text, made in a third of the time.
 
         A sweep writes it for each run, and a run near a threshold logs hundreds
         of events: here each is its time formatted by ``%r`` (``repr``, what
-        ``json.dumps`` writes for a finite float) into a pattern of the text of
-        its kind and site (:func:`_pattern`, made once per pair in a process).
+        ``json.dumps`` writes for a finite float) into the text of its kind and
+        site (:func:`_patterns`).
         """
-        ts = self.t
-        if not (set(map(type, ts)) <= {float} and all(map(math.isfinite, ts))):
+        if not self._plain:
             # (NaN, the infinities, or a time that is not a float: as json writes them)
             return json.dumps(self.as_dicts())
-        pairs = zip(self.kind, self.site, strict=True)
-        return "[" + ", ".join(map(str.__mod__, map(_pattern, pairs), ts)) + "]"
+        texts = _patterns(self.kinds, self.sites)[self._codes].tolist()
+        return "[" + ", ".join(map(str.__mod__, texts, self.rows[:, LG_T].tolist())) + "]"
 
 
 class EventRows:
@@ -139,13 +205,4 @@ class EventRows:
         return events
 
     def log(self) -> EventLog:
-        rows = self.rows
-        t, kind, site = rows[:, (LG_T, LG_KIND, LG_SITE)].T.tolist()
-        # (a site index of -1, the body, reads the None after the names)
-        sites = (*self.names, None)
-        return EventLog(
-            t,
-            list(map(KINDS.__getitem__, map(int, kind))),
-            list(map(sites.__getitem__, map(int, site))),
-            rows[:, LG_LOST].tolist(),
-        )
+        return EventLog(self.rows, KINDS, (*self.names, None))

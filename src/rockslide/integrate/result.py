@@ -103,8 +103,8 @@ class Result:
     run); the event log is :attr:`events`, a list of :class:`Event` made
     when first read as well (``make_events``: the list itself, a callable
     that makes it, or the compiled loop's :class:`EventRows`).  A summary
-    and the events text read the columns of :attr:`event_log`, which the
-    compiled loop's rows give without making the tuples.
+    and the events text read :attr:`event_log`, which the compiled loop's
+    rows are without making the tuples.
     """
 
     status: str
@@ -147,7 +147,7 @@ class Result:
 
     @cached_property
     def event_log(self) -> EventLog:
-        """The events' time, kind, site and impact energy as columns (what a summary reads)."""
+        """The events as rows of numbers, with the first time and count of each kind and the impacts' energy (what a summary reads)."""
         return self.make_events.log() if isinstance(self.make_events, EventRows) else EventLog.of(self.events)
 
     @cached_property
