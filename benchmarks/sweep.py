@@ -5,7 +5,8 @@ slide, 0.3-1.5 Hz by 0.3, 5-30 m/s^2 by 0.5, thresholds to 0.01) on one
 process and on all local cores, with every row written to a results store
 as it completes; and the Python work per run (model, setup, result, row,
 store) against the time of the run itself: a third of the map's runs again,
-each one's time outside the compiled loop and its store append.
+each one's time outside the compiled loop, the parts of it that are timed
+on their own (set-up, summary, events text) and its store append.
 Usage: python benchmarks/sweep.py [--workers N]
 """
 
@@ -18,10 +19,33 @@ import tempfile
 import time
 from pathlib import Path
 
-from rockslide.integrate import loop
+from rockslide.integrate import hybrid, loop
+from rockslide.integrate.result import Result
 from rockslide.io import RunStore
 from rockslide.sweep import LocalExecutor, SerialExecutor, SweepSpec, axis, frequency_amplitude_map
 from rockslide.sweep.grid import run_point
+
+#: the parts of a run's Python work timed on their own: (name, owner, attribute)
+PARTS = (
+    ("set-up (checks, arrays)", hybrid, "_make_run"),
+    ("summary", Result, "summary"),
+    ("events text", Result, "events_json"),
+)
+
+
+def _timed(owner, name, total, key):
+    """Replace ``owner.name`` by a wrapper adding its time to ``total[key]``; returns the original."""
+    fn = getattr(owner, name)
+
+    def timed(*args, **kwargs):
+        t0 = time.perf_counter()
+        try:
+            return fn(*args, **kwargs)
+        finally:
+            total[key] += time.perf_counter() - t0
+
+    setattr(owner, name, timed)
+    return fn
 
 
 def overhead(spec, rows, step=3):
@@ -31,39 +55,35 @@ def overhead(spec, rows, step=3):
     (``loop.run_hybrid``, timed around each call) taken from its whole time
     (model, setup, the loop, result, row), then a store append of its row:
     the Python work and the run it serves are measured in the same moment
-    (this machine's speed drifts from minute to minute).  Returns the mean
-    run, the mean Python work and the mean store append (s).
+    (this machine's speed drifts from minute to minute).  The parts of
+    :data:`PARTS` are timed as well.  Returns the mean run, the mean Python
+    work, the mean store append and the mean time of each part (s).
     """
-    inside = [0.0]
-    run_hybrid = loop.run_hybrid
-
-    def timed(*args):
-        t0 = time.perf_counter()
-        try:
-            return run_hybrid(*args)
-        finally:
-            inside[0] += time.perf_counter() - t0
-
+    total = dict.fromkeys(["loop", *(name for name, _, _ in PARTS)], 0.0)
+    originals = [(loop, "run_hybrid", _timed(loop, "run_hybrid", total, "loop"))]
+    originals += [(owner, attr, _timed(owner, attr, total, name)) for name, owner, attr in PARTS]
     t_run, t_py, t_store = [], [], []
-    loop.run_hybrid = timed
     try:
         with tempfile.TemporaryDirectory() as d:
             store = RunStore(Path(d) / "s", {"bench": 1})
             for r in rows[::step]:
                 task = spec.task(r["frequency"], r["amplitude"], r["kind"])
-                inside[0] = 0.0
+                inside = total["loop"]
                 t0 = time.perf_counter()
                 row = run_point(task)
                 t1 = time.perf_counter()
                 store.append(row)
                 t2 = time.perf_counter()
                 t_run.append(t1 - t0)
-                t_py.append(t1 - t0 - inside[0])
+                t_py.append(t1 - t0 - (total["loop"] - inside))
                 t_store.append(t2 - t1)
             store.close()
     finally:
-        loop.run_hybrid = run_hybrid
-    return statistics.mean(t_run), statistics.mean(t_py), statistics.mean(t_store)
+        for owner, attr, fn in originals:
+            setattr(owner, attr, fn)
+    n = len(t_run)
+    parts = {name: total[name] / n for name, _, _ in PARTS}
+    return statistics.mean(t_run), statistics.mean(t_py), statistics.mean(t_store), parts
 
 
 def main():
@@ -86,14 +106,17 @@ def main():
     print(f"|{'-' * 14}|{'-' * 7}:|{'-' * 10}:|{'-' * 9}:|")
     for name, n, dt, _ in rows:
         print(f"| {name:<12} | {n:>6} | {dt:>9.2f} | {n / dt:>8.1f} |")
-    mean_run, t_py, t_store = overhead(spec, rows[0][3].rows)
+    mean_run, t_py, t_store, parts = overhead(spec, rows[0][3].rows)
     print()
-    print(f"| {'per run':<36} | {'ms':>7} |")
-    print(f"|{'-' * 38}|{'-' * 8}:|")
-    print(f"| {'mean run of the map (run_point)':<36} | {mean_run * 1e3:>7.3f} |")
-    print(f"| {'Python work around a run':<36} | {t_py * 1e3:>7.3f} |")
-    print(f"| {'store append':<36} | {t_store * 1e3:>7.3f} |")
-    print(f"| {'share of the run':<36} | {100 * (t_py + t_store) / mean_run:>6.1f}% |")
+    print(f"| {'per run':<40} | {'ms':>7} |")
+    print(f"|{'-' * 42}|{'-' * 8}:|")
+    print(f"| {'mean run of the map (run_point)':<40} | {mean_run * 1e3:>7.3f} |")
+    print(f"| {'Python work around a run':<40} | {t_py * 1e3:>7.3f} |")
+    for name, t in parts.items():
+        print(f"| {'  of it: ' + name:<40} | {t * 1e3:>7.3f} |")
+    print(f"| {'  of it: the rest (run, result, row)':<40} | {(t_py - sum(parts.values())) * 1e3:>7.3f} |")
+    print(f"| {'store append':<40} | {t_store * 1e3:>7.3f} |")
+    print(f"| {'share of the run':<40} | {100 * (t_py + t_store) / mean_run:>6.1f}% |")
 
 
 if __name__ == "__main__":
