@@ -8,6 +8,7 @@ import subprocess
 import sys
 import time
 
+import numpy as np
 import pandas as pd
 import pytest
 from hypothesis import given, settings
@@ -256,28 +257,45 @@ def test_events_text_of_a_row_is_what_json_writes(entries):
 @given(
     st.lists(
         st.tuples(
-            st.floats(allow_nan=False, allow_infinity=False, width=32),
-            st.sampled_from(["impact", "uplift", "slip-onset", "overturn", "rocking"]),
-            st.none() | st.floats(min_value=0.0, max_value=1e6, allow_nan=False),
+            st.floats(allow_nan=True, allow_infinity=False, width=32),
+            st.sampled_from(["impact", "uplift", "slip-onset", "overturn", "rocking", "no-such-kind"]),
+            st.none() | st.floats(min_value=0.0, max_value=1e6, allow_nan=False) | st.just(math.nan),
         ),
         max_size=30,
     )
 )
-def test_a_summary_reads_the_event_columns_as_a_scan_of_the_events_would(entries):
-    """First times, counts and the impacts' energy from the columns equal a plain scan of the Event tuples."""
+def test_a_summary_reads_the_event_log_as_a_scan_of_the_events_would(entries):
+    """First times, counts and the impacts' energy of the log equal a plain scan of the Event tuples
+    (a NaN time is a first time as any other; a NaN energy makes the sum NaN; None adds nothing)."""
     from rockslide.integrate.result import Event, EventLog
 
     events = [Event(t, kind, "A", energy_lost=lost) for t, kind, lost in entries]
     log = EventLog.of(events)
-    for kind in ("impact", "uplift", "slip-onset", "overturn", "rocking", "seated"):
+    for kind in ("impact", "uplift", "slip-onset", "overturn", "rocking", "seated", "no-such-kind", "never"):
         times = [e.t for e in events if e.kind == kind]
-        assert log.first(kind) == (times[0] if times else None)
+        first = log.first(kind)
+        assert (first is None) == (not times)
+        if times:
+            assert first == times[0] or (math.isnan(first) and math.isnan(times[0]))
         assert log.count(kind) == len(times)
     total = 0.0
     for e in events:
         if e.kind == "impact" and e.energy_lost is not None:
             total += e.energy_lost
-    assert log.impact_energy() == total
+    assert log.impact_energy() == total or (math.isnan(total) and math.isnan(log.impact_energy()))
+
+
+def test_event_rows_with_a_kind_or_site_outside_their_names_are_refused():
+    from rockslide.integrate import loop
+    from rockslide.integrate.result import EventRows
+
+    for kind, site in ((1e9, 0), (math.nan, 0), (-1, 0), (len(loop.KINDS), 0), (1, 2), (1, -2), (1, math.nan)):
+        rows = np.full((2, loop.LG_WIDTH), math.nan)
+        rows[:, loop.LG_T] = (0.5, 1.0)
+        rows[0, loop.LG_KIND], rows[0, loop.LG_SITE] = loop.K_UPLIFT, 0
+        rows[1, loop.LG_KIND], rows[1, loop.LG_SITE] = kind, site
+        with pytest.raises(ValueError, match="event row 1"):
+            EventRows(rows, ("A", "B")).log()
 
 
 def test_the_compiled_loops_rows_give_the_log_of_their_events():

@@ -11,8 +11,8 @@ about a tenth of a first compilation).
 A cached kernel with declared signatures is compiled (or loaded from the
 cache) for them when it is first needed, not at import: a process loads
 only the kernels it calls from Python (a run loads four: the compiled loop,
-whose cached code holds every kernel below it, and three of its set-up), and
-a warm start is about 0.04 s shorter.
+whose cached code holds every kernel below it, and three of its set-up; its
+summary and events text two more), and a warm start is about 0.04 s shorter.
 While the package's process and its compile helper compile afresh
 (:data:`rockslide._cache.claims_folder` is set), each cached kernel also
 claims its cache misses (:mod:`rockslide._claims`), so that the two

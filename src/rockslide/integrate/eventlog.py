@@ -60,40 +60,45 @@ class Event(NamedTuple):
 
 #: a site index of the rows that is the body (no site)
 BODY_SITE = -1
+#: the index of each of the compiled loop's kinds
+_KIND_INDEX = {k: i for i, k in enumerate(KINDS)}
 
 
-@njit("void(f8[:, ::1], i8, f8[::1], i8[::1])", cache=True, _nrt=False)
+@njit("i8(f8[:, ::1], i8, f8[::1], i8[::1])", cache=True, _nrt=False)
 def _digest(rows, n_sites, out, codes):
-    """What a summary reads of the event rows, in one pass over them.
+    """What a summary reads of the event rows, in one pass over them; returns the index of
+    the first row whose kind or site is not one of those named (nothing is read past it), or -1.
 
-    With ``nk = (out.size - 2) // 2`` kinds: ``out[i]`` the time of the first
-    event of kind ``i`` (NaN: none), ``out[nk + i]`` their count,
-    ``out[2 nk]`` the energy removed by the impacts (summed in the order they
-    came; an impact without it, NaN, adds nothing) and ``out[2 nk + 1]`` 1
+    With ``nk = (out.size - 2) // 2`` kinds (``loop.KINDS`` first): ``out[i]``
+    the time of the first event of kind ``i``, ``out[nk + i]`` their count
+    (the time is not read where it is 0), ``out[2 nk]`` the energy removed
+    by the impacts, summed in the order they came, and ``out[2 nk + 1]`` 1
     if every time is finite (else 0).  ``codes[i]``: the row's kind and site
-    as one index, ``kind (n_sites + 1) + site`` (the body, site -1, is
+    as one index, ``kind (n_sites + 1) + site`` (the body, ``BODY_SITE``, is
     ``n_sites``), the entry of its text in :func:`_tails`.
     """
     nk = (out.shape[0] - 2) // 2
-    for i in range(nk):
-        out[i] = math.nan
-        out[nk + i] = 0.0
+    for i in range(2 * nk):
+        out[i] = 0.0
     lost = 0.0
     finite = 1.0
     for r in range(rows.shape[0]):
         t = rows[r, LG_T]
-        kind = int(rows[r, LG_KIND])
-        site = int(rows[r, LG_SITE])
-        if math.isnan(out[kind]):
+        fk, fs = rows[r, LG_KIND], rows[r, LG_SITE]
+        if not (0.0 <= fk < nk and BODY_SITE <= fs < n_sites):  # (and NaN)
+            return r
+        kind, site = int(fk), int(fs)
+        if out[nk + kind] == 0.0:
             out[kind] = t
         out[nk + kind] += 1.0
-        if kind == K_IMPACT and not math.isnan(rows[r, LG_LOST]):
+        if kind == K_IMPACT:
             lost += rows[r, LG_LOST]
         if not math.isfinite(t):
             finite = 0.0
         codes[r] = kind * (n_sites + 1) + (site if site >= 0 else n_sites)
     out[2 * nk] = lost
     out[2 * nk + 1] = finite
+    return -1
 
 
 #: an event's text before its time
@@ -138,53 +143,50 @@ def _events_text(rows, codes, tails, offsets, out):
 
 class EventLog:
     """The events as rows of numbers (columns ``loop.LG_*``) with the names their kinds and sites index
-    (``sites`` ends with ``None``, the body), and what a summary reads of them, found in one compiled
-    pass (:func:`_digest`) when the log is made."""
+    (``kinds`` starts with ``loop.KINDS``; ``sites`` ends with ``None``, the body), and what a summary
+    reads of them, found in one compiled pass (:func:`_digest`) when the log is made."""
 
-    __slots__ = ("rows", "kinds", "sites", "_codes", "_digest", "_plain")
-
-    def __init__(self, rows: np.ndarray, kinds: tuple, sites: tuple, plain: bool = True):
+    def __init__(self, rows: np.ndarray, kinds: tuple, sites: tuple):
         self.rows, self.kinds, self.sites = rows, kinds, sites
         out = np.empty(2 * len(kinds) + 2)
         self._codes = np.empty(rows.shape[0], dtype=np.int64)
-        _digest(rows, len(sites) - 1, out, self._codes)
-        self._digest = out.tolist()
-        #: every time a finite float (else the text is json.dumps's own)
-        self._plain = plain and self._digest[-1] == 1.0
+        bad = _digest(rows, len(sites) - 1, out, self._codes)
+        if bad >= 0:
+            kind, site = rows[bad, LG_KIND], rows[bad, LG_SITE]
+            raise ValueError(
+                f"event row {bad}: kind {kind!r} and site {site!r}, not indices of its {len(kinds)} kinds "
+                f"and {len(sites) - 1} sites (a site of {BODY_SITE} is the body)"
+            )
+        self._found = out.tolist()
+        self._index = _KIND_INDEX if kinds is KINDS else {k: i for i, k in enumerate(kinds)}
 
     @classmethod
     def of(cls, events) -> EventLog:
-        """The log of a list of :class:`Event` (kinds beyond ``loop.KINDS`` and its sites' names
-        indexed in the order they come)."""
-        kinds, sites = list(KINDS), []
+        """The log of a list of :class:`Event`: their times as floats, kinds beyond ``loop.KINDS``
+        and the sites' names indexed in the order they come, and an impact's energy of ``None``
+        as 0 (it adds nothing)."""
+        kinds = {k: i for i, k in enumerate(KINDS)}
+        sites: dict = {}
         rows = np.full((len(events), LG_WIDTH), math.nan)
-        for r, e in enumerate(events):
-            if e.kind not in kinds:
-                kinds.append(e.kind)
-            if e.site is not None and e.site not in sites:
-                sites.append(e.site)
-            rows[r, LG_T] = e.t
-            rows[r, LG_KIND] = kinds.index(e.kind)
-            rows[r, LG_SITE] = BODY_SITE if e.site is None else sites.index(e.site)
-            if e.energy_lost is not None:
-                rows[r, LG_LOST] = e.energy_lost
-        plain = all(type(e.t) is float for e in events)
-        return cls(rows, tuple(kinds), (*sites, None), plain)
+        rows[:, LG_T] = [e.t for e in events]
+        rows[:, LG_KIND] = [kinds.setdefault(e.kind, len(kinds)) for e in events]
+        rows[:, LG_SITE] = [BODY_SITE if e.site is None else sites.setdefault(e.site, len(sites)) for e in events]
+        impacts = [r for r, e in enumerate(events) if e.kind == "impact"]
+        rows[impacts, LG_LOST] = [0.0 if events[r].energy_lost is None else events[r].energy_lost for r in impacts]
+        return cls(rows, tuple(kinds), (*sites, None))
 
     def first(self, kind: str) -> float | None:
         """The time of the first event of ``kind`` (``None``: none)."""
-        if kind not in self.kinds:
-            return None
-        t = self._digest[self.kinds.index(kind)]
-        return None if math.isnan(t) else t
+        i = self._index.get(kind)
+        return None if i is None or self._found[len(self.kinds) + i] == 0.0 else self._found[i]
 
     def count(self, kind: str) -> int:
-        return int(self._digest[len(self.kinds) + self.kinds.index(kind)]) if kind in self.kinds else 0
+        i = self._index.get(kind)
+        return 0 if i is None else int(self._found[len(self.kinds) + i])
 
     def impact_energy(self) -> float:
-        """The kinetic energy removed by all the impacts (J), summed in the order they came
-        (an impact without it adds nothing)."""
-        return self._digest[2 * len(self.kinds)]
+        """The kinetic energy removed by all the impacts (J), summed in the order they came."""
+        return self._found[2 * len(self.kinds)]
 
     def as_dicts(self) -> list[dict]:
         """The events as a summary lists them (and a sweep's row holds them, as JSON)."""
@@ -196,11 +198,11 @@ class EventLog:
         """``json.dumps(self.as_dicts())``, the same text, compiled (:func:`_events_text`): 0.12 against 0.65 ms for 660 events.
 
         A sweep writes it for each run, and a run near a threshold logs hundreds
-        of events.  A time that is not a finite float, or outside the range of
+        of events.  A time that is not finite, or outside the range of
         :func:`~rockslide.integrate.floattext.write_repr` (1e-3 to 2^53 s, and
         zero), leaves the text to ``json.dumps``.
         """
-        if self._plain:
+        if self._found[-1] == 1.0:  # (every time finite)
             tails, offsets, longest = _tails(self.kinds, self.sites)
             out = np.empty(2 + self.rows.shape[0] * (_HEAD.shape[0] + TEXT_WIDTH + longest + 2), dtype=np.uint8)
             n = _events_text(self.rows, self._codes, tails, offsets, out)
@@ -213,7 +215,7 @@ class EventRows:
     """The compiled loop's event rows (columns ``loop.LG_*``) and the names of the sites they index.
 
     Called, it makes the run's :class:`Event` tuples; :meth:`log` gives the
-    columns without them.
+    :class:`EventLog` of the rows without them.
     """
 
     def __init__(self, rows: np.ndarray, names: tuple):
@@ -228,7 +230,7 @@ class EventRows:
         # the fields in Event's order, without its keywords)
         for t, kind, k, w0, w1, pn, pt, lost, regime in self.rows.tolist():
             kind = kinds[int(kind)]
-            site = names[int(k)] if k >= 0 else None
+            site = None if k == BODY_SITE else names[int(k)]
             if kind == "impact":
                 append(make((t, kind, site, w0, w1, (pn, pt), lost, "slide" if regime == REG_SLIDE else "stick")))
             else:

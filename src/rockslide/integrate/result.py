@@ -103,8 +103,8 @@ class Result:
     run); the event log is :attr:`events`, a list of :class:`Event` made
     when first read as well (``make_events``: the list itself, a callable
     that makes it, or the compiled loop's :class:`EventRows`).  A summary
-    and the events text read :attr:`event_log`, which the compiled loop's
-    rows are without making the tuples.
+    and the events text read :attr:`event_log`: the compiled loop's rows
+    as they are, without the tuples.
     """
 
     status: str
