@@ -91,12 +91,6 @@ def _bounds(lower, upper, k, s, inclusive):
     return fl + _U1, (fu - _U1 if fu_exact else fu)
 
 
-@njit(cache=True, _nrt=False)
-def _has_integer(lower, upper, k, s, inclusive):
-    lo, hi = _bounds(lower, upper, k, s, inclusive)
-    return lo <= hi
-
-
 @njit("i8(f8, u1[::1], i8)", cache=True, _nrt=False)
 def write_repr(x, out, pos):
     """Write ``repr(x)`` into ``out`` from ``pos`` (at least :data:`TEXT_WIDTH` bytes free);
@@ -125,17 +119,19 @@ def write_repr(x, out, pos):
     k = 15 - int(math.floor(math.log10(a)))
     if k > 19:
         return -1
-    if _has_integer(lower, upper, k, s, inclusive):
-        while k > -19 and _has_integer(lower, upper, k - 1, s, inclusive):
-            k -= 1
+    lo, hi = _bounds(lower, upper, k, s, inclusive)
+    if lo <= hi:
+        while k > -19:
+            lo1, hi1 = _bounds(lower, upper, k - 1, s, inclusive)
+            if lo1 > hi1:
+                break
+            k, lo, hi = k - 1, lo1, hi1
     else:
-        while True:
+        while lo > hi:
             k += 1
             if k > 19:
                 return -1
-            if _has_integer(lower, upper, k, s, inclusive):
-                break
-    lo, hi = _bounds(lower, upper, k, s, inclusive)
+            lo, hi = _bounds(lower, upper, k, s, inclusive)
     # the integer nearest x 10^k, a tie to the even one, inside the interval
     d, _ = _scaled(num, k, s)
     twice, twice_exact = _scaled(num << _U1, k, s)
