@@ -70,8 +70,8 @@ def _digest(rows, n_sites, out, codes):
     the first row whose kind or site is not one of those named (nothing is read past it), or -1.
 
     With ``nk = (out.size - 2) // 2`` kinds (``loop.KINDS`` first): ``out[i]``
-    the time of the first event of kind ``i``, ``out[nk + i]`` their count
-    (the time is not read where it is 0), ``out[2 nk]`` the energy removed
+    the time of the first event of kind ``i`` (meaningless where there is
+    none), ``out[nk + i]`` their count, ``out[2 nk]`` the energy removed
     by the impacts, summed in the order they came, and ``out[2 nk + 1]`` 1
     if every time is finite (else 0).  ``codes[i]``: the row's kind and site
     as one index, ``kind (n_sites + 1) + site`` (the body, ``BODY_SITE``, is
@@ -147,6 +147,8 @@ class EventLog:
     reads of them, found in one compiled pass (:func:`_digest`) when the log is made."""
 
     def __init__(self, rows: np.ndarray, kinds: tuple, sites: tuple):
+        # (the compiled loop's rows as they are; other arrays as the kernels take them)
+        rows = np.ascontiguousarray(rows, dtype=float)
         self.rows, self.kinds, self.sites = rows, kinds, sites
         out = np.empty(2 * len(kinds) + 2)
         self._codes = np.empty(rows.shape[0], dtype=np.int64)
