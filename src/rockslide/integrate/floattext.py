@@ -32,9 +32,9 @@ from .._jit import njit
 
 #: the smallest magnitude written here (below it :func:`write_repr` declines): 17 digits need k <= 19
 TEXT_MIN = 1e-3
-#: the largest magnitude written here (exclusive): a whole number of halves of an ulp below it
+#: the largest magnitude written here (exclusive): below it an ulp is at most 1, so that x = num 2^-s with s >= 1
 TEXT_MAX = 2.0**53
-#: the longest text written: a sign, "0.00" and 17 digits, or 17 digits and ".0"
+#: the longest text written: a sign, "0.00" and 17 digits
 TEXT_WIDTH = 22
 
 _U0 = np.uint64(0)
@@ -110,7 +110,7 @@ def write_repr(x, out, pos):
     mant, ex = math.frexp(a)
     m = np.uint64(mant * _TWO53)  # x = m 2^(ex - 53), m in [2^52, 2^53)
     if m == _HIDDEN:
-        # a power of two: the double below is a quarter of an ulp nearer
+        # a power of two: the double below it is half an ulp away, the interval's lower end a quarter
         num, lower, upper, s = m << np.uint64(2), (m << np.uint64(2)) - _U1, (m << np.uint64(2)) + np.uint64(2), 55 - ex
     else:
         num, lower, upper, s = m << _U1, (m << _U1) - _U1, (m << _U1) + _U1, 54 - ex
