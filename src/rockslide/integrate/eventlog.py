@@ -103,6 +103,7 @@ def _digest(rows, n_sites, out, codes):
 
 #: an event's text before its time
 _HEAD = np.frombuffer(b'{"t": ', dtype=np.uint8)
+_OPEN, _COMMA, _SPACE, _CLOSE = (ord(c) for c in "[, ]")
 
 
 @lru_cache(maxsize=256)
@@ -121,13 +122,12 @@ def _events_text(rows, codes, tails, offsets, out):
     """The events text of ``rows`` into ``out``: ``[{"t": time, "kind": ..., "site": ...}, ...]``,
     each time as ``repr`` writes it (:func:`~rockslide.integrate.floattext.write_repr`) and the
     rest its code's tail; returns its length, or -1 if a time is outside what ``write_repr`` writes."""
-    pos = 0
-    out[pos] = 91  # [
-    pos += 1
+    out[0] = _OPEN
+    pos = 1
     for r in range(rows.shape[0]):
         if r > 0:
-            out[pos] = 44  # ,
-            out[pos + 1] = 32
+            out[pos] = _COMMA
+            out[pos + 1] = _SPACE
             pos += 2
         for i in range(_HEAD.shape[0]):
             out[pos + i] = _HEAD[i]
@@ -137,7 +137,7 @@ def _events_text(rows, codes, tails, offsets, out):
         for i in range(offsets[codes[r]], offsets[codes[r] + 1]):
             out[pos] = tails[i]
             pos += 1
-    out[pos] = 93  # ]
+    out[pos] = _CLOSE
     return pos + 1
 
 
@@ -223,16 +223,18 @@ class EventRows:
     def __init__(self, rows: np.ndarray, names: tuple):
         self.rows = rows
         self.names = names
+        #: the names a row's site indexes (``BODY_SITE``, -1, reads the ``None`` after them, as in :class:`EventLog`)
+        self.sites = (*names, None)
 
     def __call__(self) -> list[Event]:
         events: list[Event] = []
-        names, kinds, make, append = self.names, KINDS, Event._make, events.append
+        sites, kinds, make, append = self.sites, KINDS, Event._make, events.append
         # (one conversion to Python floats for all rows: a float() per field costs more
         # than the run's events; the columns in the order of loop.LG_T .. LG_REGIME,
         # the fields in Event's order, without its keywords)
         for t, kind, k, w0, w1, pn, pt, lost, regime in self.rows.tolist():
             kind = kinds[int(kind)]
-            site = None if k == BODY_SITE else names[int(k)]
+            site = sites[int(k)]
             if kind == "impact":
                 append(make((t, kind, site, w0, w1, (pn, pt), lost, "slide" if regime == REG_SLIDE else "stick")))
             else:
@@ -240,4 +242,4 @@ class EventRows:
         return events
 
     def log(self) -> EventLog:
-        return EventLog(self.rows, KINDS, (*self.names, None))
+        return EventLog(self.rows, KINDS, self.sites)
