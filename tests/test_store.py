@@ -2,8 +2,10 @@
 
 import json
 import os
+import pickle
 import subprocess
 import sys
+import zlib
 
 import numpy as np
 import pytest
@@ -11,7 +13,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import rockslide as rs
-from rockslide.io.store import JOURNAL, LOCK, META, VERSION, RunStore
+from rockslide.io.store import JOURNAL, JOURNAL_V1, LOCK, META, RECORD_HEAD, VERSION, RunStore, read_records, record
 
 INPUTS = {"kind": "test", "a": 1}
 
@@ -158,10 +160,72 @@ def test_a_row_kept_in_memory_is_the_row_a_reader_of_the_journal_gets(tmp_path, 
     data = {"frequency": 1.0, "amplitude": 2.0, **values}
     try:
         store.append(data)
-        read = json.loads((store.path / JOURNAL).read_text().splitlines()[-1])
+        read = read_records((store.path / JOURNAL).read_bytes())[-1]
         kept = store._pending[-1]
     finally:
         store.close()
     assert list(kept) == list(read)
     for k in read:
         assert type(kept[k]) is type(read[k]) and (kept[k] == read[k]), k
+        assert type(read[k]) in (str, int, float, bool, type(None)), k  # strict JSON's values, as Parquet takes them
+
+
+def _new_store(path):
+    """A closed store at ``path`` with no rows: its metadata only."""
+    RunStore(path, INPUTS).close()
+    return path
+
+
+def test_a_journal_cut_short_by_a_kill_keeps_every_whole_record_before_the_cut(tmp_path):
+    path = _new_store(tmp_path / "s.parquet")
+    rows = [{**row(1.0, a), "events": '[{"t": 0.5, "kind": "impact"}]'} for a in (1.0, 2.0, 3.0, 4.0)]
+    whole = b"".join(map(record, rows))
+    (path / JOURNAL).write_bytes(whole + record(row(1.0, 5.0))[:-3])  # the fifth cut in its last bytes
+    assert RunStore.read(path) == rows
+    st = RunStore(path, INPUTS)  # a writer folds what the killed one left
+    assert st.load() == rows
+    st.append(row(1.0, 5.0))
+    st.close()
+    assert not (path / JOURNAL).exists()
+    assert [r["amplitude"] for r in RunStore.read(path)] == [1.0, 2.0, 3.0, 4.0, 5.0]
+
+
+def test_a_damaged_journal_record_ends_what_is_read_of_the_journal(tmp_path):
+    recs = [record(row(1.0, a)) for a in (1.0, 2.0, 3.0)]
+    data = bytearray(b"".join(recs))
+    data[len(recs[0]) + RECORD_HEAD.size + 5] ^= 0xFF  # a byte of the second record's pickle
+    assert read_records(bytes(data)) == [row(1.0, 1.0)]
+    assert read_records(b"".join(recs)[: RECORD_HEAD.size - 1]) == []  # not even a whole head
+
+
+class _Runs:
+    """A pickle that would run a command when read by an unrestricted reader."""
+
+    def __init__(self, marker):
+        self.marker = marker
+
+    def __reduce__(self):
+        return (os.mkdir, (self.marker,))
+
+
+def test_a_journal_record_naming_a_class_or_function_is_not_read(tmp_path):
+    marker = str(tmp_path / "ran")
+    for bad in ({"frequency": 1.0, "amplitude": 2.0, "x": _Runs(marker)}, {"frequency": 1.0, "amplitude": 2.0, "x": np.float64(1)}):
+        data = pickle.dumps(bad)
+        framed = RECORD_HEAD.pack(len(data), zlib.crc32(data)) + data
+        assert read_records(record(row(1.0, 1.0)) + framed + record(row(1.0, 3.0))) == [row(1.0, 1.0)]
+    assert not os.path.exists(marker)
+
+
+def test_a_version_1_store_left_by_a_kill_is_read_and_goes_on_as_this_version(tmp_path):
+    path = tmp_path / "s.parquet"
+    path.mkdir()
+    (path / META).write_text(json.dumps({"format": "rockslide-store", "version": 1, "inputs": INPUTS}))
+    lines = [json.dumps(row(1.0, 1.0)), json.dumps(row(1.0, 2.0)), json.dumps(row(1.0, 3.0))[:-4]]
+    (path / JOURNAL_V1).write_text("\n".join(lines))
+    assert RunStore.read(path) == [row(1.0, 1.0), row(1.0, 2.0)]
+    st = RunStore(path, INPUTS)
+    st.append(row(1.0, 3.0))
+    st.close()
+    assert not (path / JOURNAL_V1).exists() and json.loads((path / META).read_text())["version"] == VERSION == 2
+    assert RunStore.read(path) == [row(1.0, a) for a in (1.0, 2.0, 3.0)]

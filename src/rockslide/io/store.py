@@ -1,12 +1,19 @@
 """A results file that survives a kill: Parquet parts plus a line journal.
 
 The results "file" is a Parquet dataset directory (``pandas.read_parquet``
-reads it whole).  Each finished run is appended at once as one JSON line to
-``_journal.jsonl`` (flushed to the operating system at once, so a killed
-process loses nothing; synced to the disk at most once a second while rows
-arrive, and when the journal is folded or closed), and the journal is folded into a new
+reads it whole).  Each finished run is appended at once as one record to ``_journal.bin``
+(flushed to the operating system at once, so a killed process loses
+nothing; synced to the disk at most once a second while rows arrive, and
+when the journal is folded or closed), and the journal is folded into a new
 Parquet part every few seconds and when the sweep ends.  A run is therefore
-on disk as soon as it completes; a line cut short by a kill is ignored.
+on disk as soon as it completes; a record cut short by a kill is ignored.
+A record is the row's pickle, with its length and CRC-32 before it; rows
+hold only text, numbers, booleans and ``None``, and a reader refuses any
+pickle that names a class or function (so a journal cannot run code).
+Pickle rather than JSON: a sweep appends tens of thousands of rows, and
+JSON-encoding one took several times as long as pickling it.  A store of
+version 1 kept its journal as JSON lines (``_journal.jsonl``): one left by
+a killed sweep is read as well.
 ``_sweep.json`` records the store's format version and the inputs, so that
 a restart with the same inputs resumes and one with other inputs is
 refused.  ``_lock`` holds the process id of the one writer while a sweep
@@ -18,20 +25,28 @@ to it.
 
 from __future__ import annotations
 
+import io
 import json
 import math
 import os
+import pickle
 import shutil
+import struct
 import time
+import zlib
 from pathlib import Path
-from typing import TextIO
+from typing import BinaryIO
 
 from .._procs import pid_alive
 from ..errors import ParameterError
 
 # names starting with "_" are skipped by Parquet dataset readers
 META = "_sweep.json"
-JOURNAL = "_journal.jsonl"
+JOURNAL = "_journal.bin"
+#: the journal of a store of version 1 (a JSON line per row), read where one is left
+JOURNAL_V1 = "_journal.jsonl"
+#: what comes before each journal record's pickle: its length and its CRC-32
+RECORD_HEAD = struct.Struct("<II")
 #: every row reaches the operating system as it completes (a killed process
 #: loses nothing); the disk itself is synced when a row arrives this long (s)
 #: after the last sync, and at every fold and close (a sync per row would cost
@@ -42,7 +57,7 @@ SYNC_EVERY = 1.0
 FOLD_EVERY = 30.0
 LOCK = "_lock"
 FORMAT = "rockslide-store"
-VERSION = 1
+VERSION = 2
 
 
 def read_meta(path: Path, option: str = "--out") -> dict | None:
@@ -81,14 +96,48 @@ def json_safe(v):
     return v
 
 
-#: the types that JSON writes and reads back as they were (a float only if finite)
-_PLAIN = frozenset({str, int, float, bool, type(None)})
+def _plain(row: dict) -> bool:
+    """Whether a row has text keys and values that are text, integers, booleans,
+    ``None`` or finite floats, of exactly those types (not subclasses, as NumPy's
+    float64 is): what a store keeps as it is."""
+    for k, v in row.items():
+        t = type(v)
+        if type(k) is not str or not (t is float and v - v == 0.0 or t is str or t is int or t is bool or v is None):
+            return False  # (v - v is NaN for an infinite or NaN float)
+    return True
 
 
-def _plain_types(row: dict) -> bool:
-    """Whether a row has text keys and values of exactly the types of ``_PLAIN``
-    (not subclasses, as NumPy's float64 is)."""
-    return set(map(type, row)) <= {str} and set(map(type, row.values())) <= _PLAIN
+def record(row: dict) -> bytes:
+    """A row as a journal record: its pickle, with its length and CRC-32 before it."""
+    data = pickle.dumps(row, protocol=pickle.HIGHEST_PROTOCOL)
+    return RECORD_HEAD.pack(len(data), zlib.crc32(data)) + data
+
+
+class _PlainUnpickler(pickle.Unpickler):
+    """Reads pickles of builtin values only: a pickle naming any class or function is refused."""
+
+    def find_class(self, module, name):
+        raise pickle.UnpicklingError(f"a journal record naming {module}.{name}")
+
+
+def read_records(data: bytes) -> list[dict]:
+    """The rows of a journal's bytes, up to the first record cut short or damaged
+    (a kill cuts only the last record written, after which nothing was appended)."""
+    rows, pos, head = [], 0, RECORD_HEAD.size
+    while pos + head <= len(data):
+        n, crc = RECORD_HEAD.unpack_from(data, pos)
+        payload = data[pos + head : pos + head + n]
+        if len(payload) < n or zlib.crc32(payload) != crc:
+            break
+        try:
+            row = _PlainUnpickler(io.BytesIO(payload)).load()
+        except (pickle.UnpicklingError, EOFError, ValueError):
+            break
+        if not isinstance(row, dict):
+            break
+        rows.append(row)
+        pos += head + n
+    return rows
 
 
 class RunStore:
@@ -130,11 +179,13 @@ class RunStore:
         self.path.mkdir(parents=True, exist_ok=True)
         if not self._locked:
             self._lock()
-        if not (self.path / META).exists():
+        meta = read_meta(self.path, option)
+        if meta is None or meta.get("version", 0) < VERSION:
+            # a new store, or an older one this version goes on with (its journal is now this version's)
             tmp = self.path / ("_" + META + ".tmp")
             tmp.write_text(json.dumps({"format": FORMAT, "version": VERSION, "inputs": self.inputs}, indent=1))
             os.replace(tmp, self.path / META)
-        self._journal: TextIO | None = None
+        self._journal: BinaryIO | None = None
         self._last_fold = time.monotonic()
         self._last_sync = time.monotonic()
         #: rows this process wrote to the journal since its last fold (the journal then holds exactly them)
@@ -226,14 +277,17 @@ class RunStore:
         return reader.load()
 
     def _journal_rows(self) -> list[dict]:
-        journal = self.path / JOURNAL
         rows = []
-        if journal.exists():
-            for line in journal.read_text().splitlines():
+        old = self.path / JOURNAL_V1
+        if old.exists():
+            for line in old.read_text().splitlines():
                 try:
                     rows.append(json.loads(line))
                 except json.JSONDecodeError:
                     continue  # a line cut short by a kill
+        journal = self.path / JOURNAL
+        if journal.exists():
+            rows.extend(read_records(journal.read_bytes()))
         return rows
 
     # --- writing --------------------------------------------------------------
@@ -250,22 +304,13 @@ class RunStore:
 
     def append(self, row: dict) -> None:
         if self._journal is None:
-            self._journal = open(self.path / JOURNAL, "a", encoding="utf-8")
+            self._journal = open(self.path / JOURNAL, "ab")
         journal = self._journal
-        # kept as the journal holds it (what a reader of the journal after a kill gets)
-        line = None
-        if _plain_types(row):
-            # a row of plain finite values (a sweep's) is written as it is, and reads back the same
-            try:
-                line = json.dumps(row, allow_nan=False)
-                clean = dict(row)
-            except ValueError:
-                pass  # a non-finite number
-        if line is None:
-            # NumPy scalars, or undefined (non-finite) numbers: written as strict JSON
-            line = json.dumps({k: json_safe(v) for k, v in row.items()})
-            clean = json.loads(line)
-        journal.write(line + "\n")
+        # kept as the journal holds it (what a reader of the journal after a kill gets):
+        # a row of plain finite values (a sweep's) as it is; any other as strict JSON reads it
+        # (NumPy scalars as Python ones, undefined numbers as None, tuples as lists)
+        clean = dict(row) if _plain(row) else json.loads(json.dumps({k: json_safe(v) for k, v in row.items()}))
+        journal.write(record(clean))
         journal.flush()
         self._pending.append(clean)
         if self._rows is not None:
@@ -283,9 +328,9 @@ class RunStore:
             os.fsync(self._journal.fileno())
             self._journal.close()
             self._journal = None
-        journal = self.path / JOURNAL
+        journals = [p for p in (self.path / JOURNAL_V1, self.path / JOURNAL) if p.exists()]
         self._last_fold = time.monotonic()
-        if not journal.exists():
+        if not journals:
             return
         # the rows written since the last fold are at hand; a journal left by a killed
         # process (found at open) is read
@@ -293,7 +338,8 @@ class RunStore:
         if rows:
             self._write_part(rows)
         # a kill between the part and this unlink only duplicates rows, which load() drops
-        journal.unlink()
+        for p in journals:
+            p.unlink()
         self._pending = []
 
     def compact(self) -> None:
