@@ -280,3 +280,15 @@ def test_a_result_made_with_its_series_keeps_them_and_refuses_what_makes_none():
     with pytest.raises(TypeError, match="make_events"):
         rs.Result("completed", "", 1.0, {}, 42.0, {})
     assert rs.Result("completed", "", 1.0, {}, made.events, {}).events is made.events
+
+
+@pytest.mark.parametrize("before", ["enable", "disable"])
+def test_importing_the_package_leaves_the_cyclic_collector_as_it_was(before):
+    # the import pauses the collector while it makes its objects, and resumes it only if it ran
+    import subprocess
+    import sys
+
+    code = f"import gc; gc.{before}(); import rockslide; print(gc.isenabled(), gc.get_freeze_count() == 0)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == [str(before == "enable"), "True"]  # and nothing of the caller's frozen

@@ -1,16 +1,28 @@
 """rockslide: planar rocking, sliding and overturning of a rigid body on a shaking base."""
 
-from ._cache import ensure_fresh_cache
+import gc as _gc
 
-ensure_fresh_cache()  # before any compiled kernel is imported
+# Importing the package imports Numba and loads its typing registries and the
+# cached kernels: some 10^5 objects, kept for the life of the process.  The
+# cyclic collector would walk them again and again while they are made (0.1-0.15 s
+# of a 1-s start), so it is paused for the import and then left as it was.
+_collecting = _gc.isenabled()
+_gc.disable()
+try:
+    from ._cache import ensure_fresh_cache
 
-from ._version import __version__  # noqa: E402
-from .contact.impact import Housner, ImpactLaw, ImpactOutcome, Newton, Ratio, impact  # noqa: E402
-from .dynamics.system import AugmentedSystem, augmented_system  # noqa: E402
-from .errors import ParameterError  # noqa: E402
-from .excitation import Callable, Excitation, Pulse, Record, Sine  # noqa: E402
-from .integrate import RK4, Dop853, Dopri5, Event, ExplicitRK, Result, simulate  # noqa: E402
-from .model import Arc, Body, Line, Model, Point, Site, preset, preset_parameters  # noqa: E402
+    ensure_fresh_cache()  # before any compiled kernel is imported
+
+    from ._version import __version__
+    from .contact.impact import Housner, ImpactLaw, ImpactOutcome, Newton, Ratio, impact
+    from .dynamics.system import AugmentedSystem, augmented_system
+    from .errors import ParameterError
+    from .excitation import Callable, Excitation, Pulse, Record, Sine
+    from .integrate import RK4, Dop853, Dopri5, Event, ExplicitRK, Result, simulate
+    from .model import Arc, Body, Line, Model, Point, Site, preset, preset_parameters
+finally:
+    if _collecting:
+        _gc.enable()
 
 __all__ = [
     "Arc", "AugmentedSystem", "Body", "Callable", "Dop853", "Dopri5", "Event", "Excitation", "ExplicitRK", "Housner", "ImpactLaw",
