@@ -19,7 +19,7 @@ from pathlib import Path
 import pytest
 
 from rockslide.io import RunStore
-from rockslide.io.store import JOURNAL, read_records
+from rockslide.io.store import journal_rows
 from rockslide.sweep import axis
 
 pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc for worker PIDs")
@@ -60,10 +60,9 @@ def _gone(pid):
 
 
 def _wait_rows(proc, out, n, timeout=120):
-    journal = out / JOURNAL
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
-        rows = len(read_records(journal.read_bytes())) if journal.exists() else 0
+        rows = len(journal_rows(out))
         if rows >= n:
             return
         if proc.poll() is not None:

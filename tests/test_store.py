@@ -1,6 +1,7 @@
 """The results store: only its own files removed, one writer, damaged files named."""
 
 import json
+import math
 import os
 import pickle
 import subprocess
@@ -13,7 +14,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import rockslide as rs
-from rockslide.io.store import JOURNAL, JOURNAL_V1, LOCK, META, RECORD_HEAD, VERSION, RunStore, read_records, record
+from rockslide.io.store import JOURNAL, JOURNAL_V1, LOCK, META, RECORD_HEAD, VERSION, RunStore, encode, read_records
 
 INPUTS = {"kind": "test", "a": 1}
 
@@ -137,14 +138,44 @@ def test_inputs_that_make_no_sense_are_refused():
     assert main(["map", "--amin", "-5", "--fmin", "0.5", "--fmax", "0.5"]) == 2
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+class _Text(str):
+    """A subclass of str (as NumPy's str_ is one): a row holding one is made strict JSON."""
+
+
+def _expected(v):
+    """What strict JSON makes of a value (the old journal's rule, written here independently)."""
+    if isinstance(v, (bool, np.bool_)):
+        return bool(v)
+    if isinstance(v, (int, np.integer)):
+        return int(v)
+    if isinstance(v, (float, np.floating)):
+        return float(v) if math.isfinite(v) else None
+    if isinstance(v, str):
+        return str(v)
+    if isinstance(v, (list, tuple)):
+        return [_expected(x) for x in v]
+    return v
+
+
+def _same(a, b) -> bool:
+    """Equal value for value and type for type (-0.0 is not 0.0)."""
+    if type(a) is not type(b):
+        return False
+    if isinstance(a, list):
+        return len(a) == len(b) and all(map(_same, a, b))
+    return repr(a) == repr(b)
+
+
+@settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(
     st.dictionaries(
         st.text(max_size=8).filter(lambda k: k not in ("frequency", "amplitude")),
         st.one_of(
             st.text(),
+            st.text(max_size=4).map(_Text),
             st.integers(-(2**63), 2**63 - 1),  # (Parquet holds 64-bit integers)
             st.floats(),
+            st.just(-0.0),
             st.booleans(),
             st.none(),
             st.floats(allow_nan=False).map(np.float64),
@@ -154,8 +185,8 @@ def test_inputs_that_make_no_sense_are_refused():
     )
 )
 def test_a_row_kept_in_memory_is_the_row_a_reader_of_the_journal_gets(tmp_path, values):
-    # the rows the store folds into its parts are those a reader after a kill would read,
-    # value for value and type for type, whether written as they are or made strict JSON
+    # the rows the store folds into its parts are those a reader after a kill would read, and
+    # both are what strict JSON makes of the row: value for value and type for type
     store = RunStore(tmp_path / f"s{abs(hash(json.dumps(list(values))))}.parquet", INPUTS, overwrite=True)
     data = {"frequency": 1.0, "amplitude": 2.0, **values}
     try:
@@ -164,10 +195,20 @@ def test_a_row_kept_in_memory_is_the_row_a_reader_of_the_journal_gets(tmp_path, 
         kept = store._pending[-1]
     finally:
         store.close()
-    assert list(kept) == list(read)
-    for k in read:
-        assert type(kept[k]) is type(read[k]) and (kept[k] == read[k]), k
-        assert type(read[k]) in (str, int, float, bool, type(None)), k  # strict JSON's values, as Parquet takes them
+    assert list(kept) == list(read) == list(data)
+    for k, v in data.items():
+        assert _same(kept[k], read[k]) and _same(read[k], _expected(v)), k
+
+
+def test_a_row_with_lists_or_keys_that_are_not_text_is_kept_as_strict_json_reads_it(tmp_path):
+    store = RunStore(tmp_path / "s.parquet", INPUTS)
+    try:
+        store.append({"frequency": 1.0, "amplitude": 2.0, "pair": (1, 2.5), 7: "seven"})
+        read = read_records((store.path / JOURNAL).read_bytes())
+        kept = store._pending[-1]
+    finally:
+        store.close()
+    assert read == [kept] == [{"frequency": 1.0, "amplitude": 2.0, "pair": [1, 2.5], "7": "seven"}]
 
 
 def _new_store(path):
@@ -176,11 +217,21 @@ def _new_store(path):
     return path
 
 
+def _record(r):
+    return encode(r)[0]
+
+
+EVENTS = '[{"t": 0.5, "kind": "impact", "site": "A"}, {"t": 0.75, "kind": "seated", "site": null}]'
+
+
 def test_a_journal_cut_short_by_a_kill_keeps_every_whole_record_before_the_cut(tmp_path):
     path = _new_store(tmp_path / "s.parquet")
-    rows = [{**row(1.0, a), "events": '[{"t": 0.5, "kind": "impact"}]'} for a in (1.0, 2.0, 3.0, 4.0)]
-    whole = b"".join(map(record, rows))
-    (path / JOURNAL).write_bytes(whole + record(row(1.0, 5.0))[:-3])  # the fifth cut in its last bytes
+    rows = [{**row(1.0, a), "events": EVENTS} for a in (1.0, 2.0, 3.0, 4.0)]
+    whole = b"".join(map(_record, rows))
+    for cut in (1, 3, RECORD_HEAD.size, len(_record(row(1.0, 5.0))) - 1):
+        assert read_records(whole + _record(row(1.0, 5.0))[:cut]) == rows, cut
+    assert read_records(whole + bytes(RECORD_HEAD.size)) == rows  # a head of zeros (n = 0, CRC of nothing)
+    (path / JOURNAL).write_bytes(whole + _record(row(1.0, 5.0))[:-3])  # the fifth cut in its last bytes
     assert RunStore.read(path) == rows
     st = RunStore(path, INPUTS)  # a writer folds what the killed one left
     assert st.load() == rows
@@ -190,12 +241,24 @@ def test_a_journal_cut_short_by_a_kill_keeps_every_whole_record_before_the_cut(t
     assert [r["amplitude"] for r in RunStore.read(path)] == [1.0, 2.0, 3.0, 4.0, 5.0]
 
 
-def test_a_damaged_journal_record_ends_what_is_read_of_the_journal(tmp_path):
-    recs = [record(row(1.0, a)) for a in (1.0, 2.0, 3.0)]
-    data = bytearray(b"".join(recs))
-    data[len(recs[0]) + RECORD_HEAD.size + 5] ^= 0xFF  # a byte of the second record's pickle
-    assert read_records(bytes(data)) == [row(1.0, 1.0)]
+def test_a_damaged_journal_record_costs_that_record_only(tmp_path):
+    rows = [{**row(1.0, a), "events": EVENTS} for a in (1.0, 2.0, 3.0, 4.0)]
+    recs = [_record(r) for r in rows]
+    at = len(recs[0]) + RECORD_HEAD.size + 40  # a byte of the second record's payload
+    assert at + 100 < len(recs[0]) + len(recs[1])  # (the damage below stays within it)
+    for damage in (lambda d: d.__setitem__(at, d[at] ^ 0xFF), lambda d: d.__setitem__(slice(at, at + 100), bytes(100))):
+        data = bytearray(b"".join(recs))
+        damage(data)
+        assert read_records(bytes(data)) == [rows[0], rows[2], rows[3]]
+    hole = bytearray(b"".join(recs))
+    hole[len(recs[0]) : len(recs[0]) + 20] = bytes(20)  # the second record's head and start zeroed
+    assert read_records(bytes(hole)) == [rows[0], rows[2], rows[3]]
     assert read_records(b"".join(recs)[: RECORD_HEAD.size - 1]) == []  # not even a whole head
+    # the writer that opens the store keeps the rows of a damaged journal
+    path = _new_store(tmp_path / "s.parquet")
+    (path / JOURNAL).write_bytes(bytes(hole))
+    RunStore(path, INPUTS).close()
+    assert RunStore.read(path) == [rows[0], rows[2], rows[3]]
 
 
 class _Runs:
@@ -208,12 +271,26 @@ class _Runs:
         return (os.mkdir, (self.marker,))
 
 
-def test_a_journal_record_naming_a_class_or_function_is_not_read(tmp_path):
+def _framed(payload):
+    return RECORD_HEAD.pack(len(payload), zlib.crc32(payload)) + payload
+
+
+def test_a_journal_record_that_is_not_a_row_of_plain_values_is_not_read(tmp_path):
     marker = str(tmp_path / "ran")
-    for bad in ({"frequency": 1.0, "amplitude": 2.0, "x": _Runs(marker)}, {"frequency": 1.0, "amplitude": 2.0, "x": np.float64(1)}):
-        data = pickle.dumps(bad)
-        framed = RECORD_HEAD.pack(len(data), zlib.crc32(data)) + data
-        assert read_records(record(row(1.0, 1.0)) + framed + record(row(1.0, 3.0))) == [row(1.0, 1.0)]
+    base = {"frequency": 1.0, "amplitude": 2.0}
+    bad = [
+        pickle.dumps({**base, "x": _Runs(marker)}, protocol=5),  # a function called on reading
+        pickle.dumps({**base, "x": np.float64(1)}, protocol=5),  # a class named
+        pickle.dumps({**base, "x": [1, 2]}, protocol=5),  # a list: not a value a pickled row holds
+        pickle.dumps([base], protocol=5),  # not a dict
+        b"\x80\x05\x95\x05\x00\x00\x00\x00\x00\x00\x00K\x01)R.",  # REDUCE with nothing callable
+        b"\x80\x05\x95\x05\x00\x00\x00\x00\x00\x00\x00}}b.",  # BUILD
+        b'{"frequency": 1.0, "amplitude": ',  # JSON cut short
+        b'["frequency"]',
+    ]
+    for payload in bad:
+        got = read_records(_record(row(1.0, 1.0)) + _framed(payload) + _record(row(1.0, 3.0)))
+        assert got == [row(1.0, 1.0), row(1.0, 3.0)], payload
     assert not os.path.exists(marker)
 
 
@@ -224,6 +301,7 @@ def test_a_version_1_store_left_by_a_kill_is_read_and_goes_on_as_this_version(tm
     lines = [json.dumps(row(1.0, 1.0)), json.dumps(row(1.0, 2.0)), json.dumps(row(1.0, 3.0))[:-4]]
     (path / JOURNAL_V1).write_text("\n".join(lines))
     assert RunStore.read(path) == [row(1.0, 1.0), row(1.0, 2.0)]
+    assert json.loads((path / META).read_text())["version"] == 1  # a reader rewrites nothing
     st = RunStore(path, INPUTS)
     st.append(row(1.0, 3.0))
     st.close()

@@ -16,7 +16,7 @@ from hypothesis import strategies as st
 
 import rockslide as rs
 from rockslide.io import RunStore
-from rockslide.io.store import JOURNAL, read_records
+from rockslide.io.store import journal_rows
 from rockslide.study import run_map, run_maps
 from rockslide.sweep import (
     LocalExecutor,
@@ -157,10 +157,9 @@ def test_killed_sweep_resumes_with_every_point_once(tmp_path):
     log = tmp_path / "stderr.txt"
     with open(log, "wb") as err:
         proc = subprocess.Popen(_cli_map(out, "--quiet"), stdout=subprocess.DEVNULL, stderr=err)
-    journal = out / JOURNAL
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline:
-        if journal.exists() and len(read_records(journal.read_bytes())) >= 40:
+        if len(journal_rows(out)) >= 40:
             break
         if proc.poll() is not None:
             pytest.fail("the sweep ended before it could be killed: " + log.read_text())

@@ -2,10 +2,11 @@
 
 import gc as _gc
 
-# Importing the package imports Numba and loads its typing registries and the
-# cached kernels: some 10^5 objects, kept for the life of the process.  The
-# cyclic collector would walk them again and again while they are made (0.1-0.15 s
-# of a 1-s start), so it is paused for the import and then left as it was.
+# Importing the package imports NumPy, Numba and the package's modules: some
+# 7 x 10^4 objects, kept for the life of the process.  The cyclic collector
+# would walk them again and again while they are made (its collections took
+# about 0.1 s of a 1-s command), so it is paused for the import and then left
+# as it was.
 _collecting = _gc.isenabled()
 _gc.disable()
 try:
@@ -23,6 +24,8 @@ try:
 finally:
     if _collecting:
         _gc.enable()
+    del _collecting
+del _gc
 
 __all__ = [
     "Arc", "AugmentedSystem", "Body", "Callable", "Dop853", "Dopri5", "Event", "Excitation", "ExplicitRK", "Housner", "ImpactLaw",

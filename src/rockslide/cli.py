@@ -564,9 +564,10 @@ def main(argv=None) -> int:
 def run() -> None:
     """The ``rockslide`` command: :func:`main`, then the process ends with its status.
 
-    The objects made by the package's import (Numba's registries, the
-    kernels) are moved out of the collector's reach first: they last as
-    long as the process, and walking them took 0.1 s of a 1-s command.
+    The objects made by the package's import (NumPy's, Numba's, the
+    package's modules) are moved out of the collector's reach first: they
+    last as long as the process, and walking them again and again took
+    about 0.1 s of a 1-s command.
     The interpreter's own teardown (freeing every module and compiled
     function one by one) takes 0.15-0.4 s and keeps nothing, so it is
     skipped: what a normal exit does that matters is done here first, in
@@ -574,7 +575,7 @@ def run() -> None:
     the interpreter's ``threading._shutdown`` does; the exit handlers; the
     output streams flushed).
     """
-    # what the import made lives as long as the process: frozen, the collector never walks it again
+    # what the import made lives as long as the process: frozen, no collection walks it again
     gc.freeze()
     code = main()
     threading._shutdown()  # type: ignore[attr-defined]

@@ -1,19 +1,25 @@
-"""A results file that survives a kill: Parquet parts plus a line journal.
+"""A results file that survives a kill: Parquet parts plus a journal of records.
 
 The results "file" is a Parquet dataset directory (``pandas.read_parquet``
-reads it whole).  Each finished run is appended at once as one record to ``_journal.bin``
-(flushed to the operating system at once, so a killed process loses
-nothing; synced to the disk at most once a second while rows arrive, and
-when the journal is folded or closed), and the journal is folded into a new
-Parquet part every few seconds and when the sweep ends.  A run is therefore
-on disk as soon as it completes; a record cut short by a kill is ignored.
-A record is the row's pickle, with its length and CRC-32 before it; rows
-hold only text, numbers, booleans and ``None``, and a reader refuses any
-pickle that names a class or function (so a journal cannot run code).
-Pickle rather than JSON: a sweep appends tens of thousands of rows, and
-JSON-encoding one took several times as long as pickling it.  A store of
-version 1 kept its journal as JSON lines (``_journal.jsonl``): one left by
-a killed sweep is read as well.
+reads it whole).  Each finished run is appended at once as one record to
+``_journal.bin`` (flushed to the operating system at once, so a killed
+process loses nothing; synced to the disk at most once a second while rows
+arrive, and when the journal is folded or closed), and the journal is
+folded into a new Parquet part every ``FOLD_EVERY`` seconds and when the
+sweep ends.  A run is therefore on disk as soon as it completes; a record
+cut short by a kill, or damaged, is skipped (the reader finds the next
+whole record after it).
+
+A record is its payload's length and CRC-32, then the payload: the row's
+pickle where the row holds only text, integers, booleans, ``None`` and
+finite floats (a sweep's rows), else the row as strict JSON (NumPy scalars
+as Python numbers, undefined numbers as ``None``).  A pickle is read only
+if it is made of the opcodes of such a dict alone, so a journal cannot
+make the reader call anything.  Pickle rather than JSON for the common
+rows: a sweep appends tens of thousands, and JSON-encoding one took several
+times as long.  A store of version 1 kept its journal as JSON lines
+(``_journal.jsonl``): one left by a killed sweep is read as well.
+
 ``_sweep.json`` records the store's format version and the inputs, so that
 a restart with the same inputs resumes and one with other inputs is
 refused.  ``_lock`` holds the process id of the one writer while a sweep
@@ -25,11 +31,11 @@ to it.
 
 from __future__ import annotations
 
-import io
 import json
 import math
 import os
 import pickle
+import pickletools
 import shutil
 import struct
 import time
@@ -107,36 +113,94 @@ def _plain(row: dict) -> bool:
     return True
 
 
-def record(row: dict) -> bytes:
-    """A row as a journal record: its pickle, with its length and CRC-32 before it."""
-    data = pickle.dumps(row, protocol=pickle.HIGHEST_PROTOCOL)
-    return RECORD_HEAD.pack(len(data), zlib.crc32(data)) + data
+#: the pickle protocol of the journal's rows (fixed: a store written by a newer
+#: Python is read by an older one)
+PICKLE_PROTOCOL = 5
+#: how a record's payload begins: a pickle of this protocol (with its frame), or JSON
+_STARTS = (b"\x80\x05\x95", b'{"')
+#: the opcodes of the pickle of a dict of text, integers, floats, booleans and None
+_ROW_OPCODES = frozenset(
+    {"PROTO", "FRAME", "STOP", "EMPTY_DICT", "MARK", "SETITEM", "SETITEMS", "MEMOIZE", "BINGET", "LONG_BINGET",
+     "SHORT_BINUNICODE", "BINUNICODE", "BINUNICODE8", "BINFLOAT", "BININT", "BININT1", "BININT2", "LONG1", "LONG4",
+     "NEWTRUE", "NEWFALSE", "NONE"}
+)  # fmt: skip
 
 
-class _PlainUnpickler(pickle.Unpickler):
-    """Reads pickles of builtin values only: a pickle naming any class or function is refused."""
+def encode(row: dict) -> tuple[bytes, dict]:
+    """A row as a journal record, and the row as a reader of that record gets it."""
+    if _plain(row):
+        clean = dict(row)
+        payload = pickle.dumps(clean, protocol=PICKLE_PROTOCOL)
+    else:
+        payload = json.dumps({k: json_safe(v) for k, v in row.items()}).encode()
+        clean = json.loads(payload)
+    return RECORD_HEAD.pack(len(payload), zlib.crc32(payload)) + payload, clean
 
-    def find_class(self, module, name):
-        raise pickle.UnpicklingError(f"a journal record naming {module}.{name}")
+
+def _decode(payload: bytes) -> dict | None:
+    """The row of a record's payload, or ``None`` if it is not one :func:`encode` writes."""
+    try:
+        if payload.startswith(_STARTS[1]):
+            row = json.loads(payload)
+            return row if type(row) is dict else None
+        # every opcode checked before any is run: only those of a row's dict get through
+        if not payload.startswith(_STARTS[0]) or any(op.name not in _ROW_OPCODES for op, _, _ in pickletools.genops(payload)):
+            return None
+        row = pickle.loads(payload)
+    except Exception:  # noqa: BLE001 (any malformed payload is a damaged record)
+        return None
+    return row if type(row) is dict and _plain(row) else None
+
+
+def _next_start(data: bytes, pos: int) -> int:
+    """The first position after ``pos`` where a record may begin (by its payload's start)."""
+    head = RECORD_HEAD.size
+    found = [i - head for i in (data.find(s, pos + head + 1) for s in _STARTS) if i >= 0]
+    return min(found) if found else len(data)
 
 
 def read_records(data: bytes) -> list[dict]:
-    """The rows of a journal's bytes, up to the first record cut short or damaged
-    (a kill cuts only the last record written, after which nothing was appended)."""
+    """The rows of a journal's bytes in order; a record cut short or damaged is skipped.
+
+    After a bad record the next whole one is found by its payload's start and
+    its checksum (a kill cuts only the last record written; anything else,
+    a hole left by a crash say, costs only the records it touches).
+    """
     rows, pos, head = [], 0, RECORD_HEAD.size
     while pos + head <= len(data):
         n, crc = RECORD_HEAD.unpack_from(data, pos)
-        payload = data[pos + head : pos + head + n]
-        if len(payload) < n or zlib.crc32(payload) != crc:
-            break
-        try:
-            row = _PlainUnpickler(io.BytesIO(payload)).load()
-        except (pickle.UnpicklingError, EOFError, ValueError):
-            break
-        if not isinstance(row, dict):
-            break
+        end = pos + head + n
+        row = None
+        if n and end <= len(data):
+            payload = data[pos + head : end]
+            if zlib.crc32(payload) == crc:
+                row = _decode(payload)
+        if row is None:
+            pos = _next_start(data, pos)
+            continue
         rows.append(row)
-        pos += head + n
+        pos = end
+    return rows
+
+
+def journal_rows(path) -> list[dict]:
+    """The rows in the journal of the store at ``path`` as it is now (those of a
+    version-1 journal first); none if it has no journal (not yet, or just folded)."""
+    path = Path(path)
+    rows = []
+    try:
+        lines = (path / JOURNAL_V1).read_text().splitlines()
+    except FileNotFoundError:
+        lines = []
+    for line in lines:
+        try:
+            rows.append(json.loads(line))
+        except json.JSONDecodeError:
+            continue  # a line cut short by a kill
+    try:
+        rows.extend(read_records((path / JOURNAL).read_bytes()))
+    except FileNotFoundError:
+        pass
     return rows
 
 
@@ -179,12 +243,6 @@ class RunStore:
         self.path.mkdir(parents=True, exist_ok=True)
         if not self._locked:
             self._lock()
-        meta = read_meta(self.path, option)
-        if meta is None or meta.get("version", 0) < VERSION:
-            # a new store, or an older one this version goes on with (its journal is now this version's)
-            tmp = self.path / ("_" + META + ".tmp")
-            tmp.write_text(json.dumps({"format": FORMAT, "version": VERSION, "inputs": self.inputs}, indent=1))
-            os.replace(tmp, self.path / META)
         self._journal: BinaryIO | None = None
         self._last_fold = time.monotonic()
         self._last_sync = time.monotonic()
@@ -193,6 +251,12 @@ class RunStore:
         #: every row of the store, once it has been read by load() (kept up to date by append)
         self._rows: list[dict] | None = None
         self._check_parts()
+        meta = read_meta(self.path, option)
+        if meta is None or meta.get("version", 0) < VERSION:
+            # a new store, or an older one this version goes on with (its journal is now this version's)
+            tmp = self.path / ("_" + META + ".tmp")
+            tmp.write_text(json.dumps({"format": FORMAT, "version": VERSION, "inputs": self.inputs}, indent=1))
+            os.replace(tmp, self.path / META)
         self.compact()
 
     def _lock(self) -> None:
@@ -277,18 +341,7 @@ class RunStore:
         return reader.load()
 
     def _journal_rows(self) -> list[dict]:
-        rows = []
-        old = self.path / JOURNAL_V1
-        if old.exists():
-            for line in old.read_text().splitlines():
-                try:
-                    rows.append(json.loads(line))
-                except json.JSONDecodeError:
-                    continue  # a line cut short by a kill
-        journal = self.path / JOURNAL
-        if journal.exists():
-            rows.extend(read_records(journal.read_bytes()))
-        return rows
+        return journal_rows(self.path)
 
     # --- writing --------------------------------------------------------------
     def _write_part(self, rows: list[dict]) -> None:
@@ -306,11 +359,9 @@ class RunStore:
         if self._journal is None:
             self._journal = open(self.path / JOURNAL, "ab")
         journal = self._journal
-        # kept as the journal holds it (what a reader of the journal after a kill gets):
-        # a row of plain finite values (a sweep's) as it is; any other as strict JSON reads it
-        # (NumPy scalars as Python ones, undefined numbers as None, tuples as lists)
-        clean = dict(row) if _plain(row) else json.loads(json.dumps({k: json_safe(v) for k, v in row.items()}))
-        journal.write(record(clean))
+        # kept as the journal holds it (what a reader of the journal after a kill gets)
+        rec, clean = encode(row)
+        journal.write(rec)
         journal.flush()
         self._pending.append(clean)
         if self._rows is not None:
