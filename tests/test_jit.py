@@ -98,3 +98,34 @@ def test_the_package_imports_with_numba_s_jit_disabled(tmp_path):
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "4.0"
+
+
+def test_while_numba_compiles_the_collector_runs_less_often_and_its_thresholds_come_back():
+    import gc
+
+    from numba.core import event
+
+    from rockslide import _jit
+
+    seen = []
+
+    class Seen(event.Listener):
+        def on_start(self, ev):
+            seen.append(gc.get_threshold())
+
+        def on_end(self, ev):
+            pass
+
+    before = gc.get_threshold()
+    listener = Seen()
+    event.register("numba:compile", listener)
+    try:
+        assert numba.njit(lambda x: x + 1)(1) == 2
+        assert seen[0] == (_jit.COMPILING_GC_THRESHOLD, *before[1:])  # (compiling inside the compiler lock)
+        assert gc.get_threshold() == before
+        gc.set_threshold(0)  # the thresholds switched off: left so
+        assert numba.njit(lambda x: x + 2)(1) == 3
+        assert seen[-1][0] == 0 and gc.get_threshold()[0] == 0
+    finally:
+        event.unregister("numba:compile", listener)
+        gc.set_threshold(*before)

@@ -19,14 +19,58 @@ claims its cache misses (:mod:`rockslide._claims`), so that the two
 processes share the work instead of doing it twice.
 """
 
+import gc
+import threading
 from typing import Any
 
 from numba import njit as _njit
-from numba.core import typeinfer
+from numba.core import event, typeinfer
 from numba.core.compiler_lock import global_compiler_lock
 from numba.core.registry import CPUDispatcher
 
 from . import _cache
+
+#: the cyclic collector's youngest-generation threshold while Numba compiles or
+#: loads kernels (CPython's default is 700)
+COMPILING_GC_THRESHOLD = 20_000
+
+
+class _FewerCollections(event.Listener):
+    """While Numba holds or waits for its compiler lock (compiling, or loading a cached
+    kernel), the cyclic collector runs every ``COMPILING_GC_THRESHOLD`` allocations
+    instead of every 700; the thresholds as they were come back when the last thread
+    leaves the lock.
+
+    A compilation makes millions of short-lived objects, and many that last: with
+    the default threshold the collections took about a seventh of a first
+    compilation (9 s of 62 on one core, most of it in full collections), with this
+    one about 3 s, for some 7 % more memory at its peak.  A threshold of 0 (the
+    collector's thresholds switched off) is left as it is.
+    """
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._inside = 0
+        self._saved: tuple[int, int, int] | None = None
+
+    def on_start(self, event: Any) -> None:
+        with self._lock:
+            if self._inside == 0:
+                saved = gc.get_threshold()
+                if 0 < saved[0] < COMPILING_GC_THRESHOLD:
+                    self._saved = saved
+                    gc.set_threshold(COMPILING_GC_THRESHOLD, saved[1], saved[2])
+            self._inside += 1
+
+    def on_end(self, event: Any) -> None:
+        with self._lock:
+            self._inside -= 1
+            if self._inside == 0 and self._saved is not None:
+                gc.set_threshold(*self._saved)
+                self._saved = None
+
+
+event.register("numba:compiler_lock", _FewerCollections())
 
 
 class _Deferred(CPUDispatcher):
