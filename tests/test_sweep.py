@@ -331,3 +331,22 @@ def test_events_text_of_real_runs_is_their_summary_as_json():
         assert r.events_json() == json.dumps(r.summary()["events"])
         # (a sweep's row takes the summary without its events list, and the events as this text)
         assert r.summary(events=False) == {k: v for k, v in r.summary().items() if k != "events"}
+
+
+def test_forking_workers_freezes_the_collectors_objects_only_while_it_forks():
+    import gc
+
+    from rockslide._procs import frozen_for_fork
+
+    assert gc.get_freeze_count() == 0
+    with frozen_for_fork():
+        assert gc.get_freeze_count() > 0
+    assert gc.get_freeze_count() == 0  # unfrozen after
+    gc.freeze()
+    try:
+        frozen = gc.get_freeze_count()
+        with frozen_for_fork():
+            pass
+        assert gc.get_freeze_count() >= frozen  # frozen before: left frozen
+    finally:
+        gc.unfreeze()

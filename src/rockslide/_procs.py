@@ -1,8 +1,12 @@
-"""Whether a process runs: the one check behind the store's lock and the kernels' claims."""
+"""Processes: whether one runs (the one check behind the store's lock and the kernels'
+claims), and forking worker processes from this one."""
 
 from __future__ import annotations
 
+import gc
 import os
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 
@@ -19,3 +23,21 @@ def pid_alive(pid: int) -> bool:
         return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
     except (OSError, IndexError):
         return True  # no /proc (not Linux): it answered the signal
+
+
+@contextmanager
+def frozen_for_fork() -> Iterator[None]:
+    """The cyclic collector's objects frozen while worker processes are forked from this one.
+
+    As Python's documentation of ``gc.freeze`` advises for a fork without exec:
+    the children's collections then never walk the objects they inherit, so
+    they neither spend the time nor touch (and copy) those pages.  Unfrozen
+    afterwards, unless they were frozen before.
+    """
+    frozen_before = gc.get_freeze_count()
+    gc.freeze()
+    try:
+        yield
+    finally:
+        if not frozen_before:
+            gc.unfreeze()

@@ -11,6 +11,7 @@ import threading
 import time
 from pathlib import Path
 
+from ._procs import frozen_for_fork
 from .errors import ParameterError
 from .excitation import Sine
 from .integrate import NUMERICS, simulate
@@ -273,7 +274,7 @@ def render_figures(jobs, workers=None) -> list:
     from . import plot
 
     plot.prepare()  # matplotlib imported once, before the fork
-    with ProcessPoolExecutor(n, mp_context=mp.get_context("fork")) as pool:
+    with frozen_for_fork(), ProcessPoolExecutor(n, mp_context=mp.get_context("fork")) as pool:
         return [p for paths in pool.map(_draw, jobs) for p in paths]
 
 

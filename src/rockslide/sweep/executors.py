@@ -27,6 +27,7 @@ from collections import deque
 from concurrent.futures import FIRST_COMPLETED, CancelledError, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 
+from .._procs import frozen_for_fork
 from ..errors import ParameterError, SweepError
 
 #: runs per task sent to a worker at most: enough to make the cost of sending
@@ -136,7 +137,8 @@ class LocalExecutor:
             )
             if method == "fork":
                 # a forking pool forks all its workers at its first task: here, while this is the only thread
-                self._pool.submit(os.getpid).result()
+                with frozen_for_fork():
+                    self._pool.submit(os.getpid).result()
         return self._pool
 
     def map_unordered(self, fn, tasks):
