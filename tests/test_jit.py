@@ -108,10 +108,13 @@ def test_while_numba_compiles_the_collector_runs_less_often_and_its_thresholds_c
     from rockslide import _jit
 
     seen = []
+    set_meanwhile = []
 
     class Seen(event.Listener):
         def on_start(self, ev):
             seen.append(gc.get_threshold())
+            if set_meanwhile:
+                gc.set_threshold(*set_meanwhile)
 
         def on_end(self, ev):
             pass
@@ -121,11 +124,15 @@ def test_while_numba_compiles_the_collector_runs_less_often_and_its_thresholds_c
     event.register("numba:compile", listener)
     try:
         assert numba.njit(lambda x: x + 1)(1) == 2
-        assert seen[0] == (_jit.COMPILING_GC_THRESHOLD, *before[1:])  # (compiling inside the compiler lock)
+        assert seen[0] == (_jit.COMPILING_GC_THRESHOLD, *before[1:])  # (as the compilation starts)
         assert gc.get_threshold() == before
         gc.set_threshold(0)  # the thresholds switched off: left so
         assert numba.njit(lambda x: x + 2)(1) == 3
         assert seen[-1][0] == 0 and gc.get_threshold()[0] == 0
+        gc.set_threshold(*before)
+        set_meanwhile.extend((1234, 5, 6))  # thresholds set by other code while compiling: kept
+        assert numba.njit(lambda x: x + 3)(1) == 4
+        assert gc.get_threshold() == (1234, 5, 6)
     finally:
         event.unregister("numba:compile", listener)
         gc.set_threshold(*before)

@@ -283,8 +283,9 @@ def test_a_journal_record_that_is_not_a_row_of_plain_values_is_not_read(tmp_path
         pickle.dumps({**base, "x": np.float64(1)}, protocol=5),  # a class named
         pickle.dumps({**base, "x": [1, 2]}, protocol=5),  # a list: not a value a pickled row holds
         pickle.dumps([base], protocol=5),  # not a dict
-        b"\x80\x05\x95\x05\x00\x00\x00\x00\x00\x00\x00K\x01)R.",  # REDUCE with nothing callable
-        b"\x80\x05\x95\x05\x00\x00\x00\x00\x00\x00\x00}}b.",  # BUILD
+        # malformed pickles (REDUCE with nothing callable, BUILD on a dict): no error escapes
+        b"\x80\x05\x95\x05\x00\x00\x00\x00\x00\x00\x00K\x01)R.",
+        b"\x80\x05\x95\x05\x00\x00\x00\x00\x00\x00\x00}}b.",
         b'{"frequency": 1.0, "amplitude": ',  # JSON cut short
         b'["frequency"]',
     ]
@@ -292,6 +293,27 @@ def test_a_journal_record_that_is_not_a_row_of_plain_values_is_not_read(tmp_path
         got = read_records(_record(row(1.0, 1.0)) + _framed(payload) + _record(row(1.0, 3.0)))
         assert got == [row(1.0, 1.0), row(1.0, 3.0)], payload
     assert not os.path.exists(marker)
+
+
+class _Len:
+    """A pickle that calls ``len`` when read."""
+
+    def __reduce__(self):
+        return (len, ("ab",))
+
+
+def test_a_journal_record_that_calls_a_function_by_a_registered_extension_code_is_not_read():
+    import copyreg
+
+    copyreg.add_extension("builtins", "len", 240)
+    try:
+        pickle.loads(pickle.dumps(len, protocol=5))  # an ordinary reader met the code: cached
+        payload = pickle.dumps({"frequency": 1.0, "amplitude": 2.0, "x": _Len()}, protocol=5)
+        assert b"\x82\xf0" in payload  # (EXT1 240: the function by its code, not its name)
+        assert pickle.loads(payload)["x"] == 2  # what an unchecked reader would run
+        assert read_records(_framed(payload) + _record(row(1.0, 3.0))) == [row(1.0, 3.0)]
+    finally:
+        copyreg.remove_extension("builtins", "len", 240)
 
 
 def test_a_version_1_store_left_by_a_kill_is_read_and_goes_on_as_this_version(tmp_path):

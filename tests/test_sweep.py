@@ -335,12 +335,14 @@ def test_events_text_of_real_runs_is_their_summary_as_json():
 
 def test_forking_workers_freezes_the_collectors_objects_only_while_it_forks():
     import gc
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
 
     from rockslide._procs import frozen_for_fork
 
     assert gc.get_freeze_count() == 0
-    with frozen_for_fork():
-        assert gc.get_freeze_count() > 0
+    with frozen_for_fork(), ProcessPoolExecutor(1, mp_context=mp.get_context("fork")) as pool:
+        assert pool.submit(gc.get_freeze_count).result() > 0  # the worker forked with them frozen
     assert gc.get_freeze_count() == 0  # unfrozen after
     gc.freeze()
     try:

@@ -3,7 +3,7 @@
 import gc as _gc
 
 # Importing the package imports NumPy, Numba and the package's modules: some
-# 7 x 10^4 objects, kept for the life of the process.  The cyclic collector
+# 7-8 x 10^4 objects, kept for the life of the process.  The cyclic collector
 # would walk them again and again while they are made (its collections took
 # about 0.1 s of a 1-s command), so it is paused for the import and then left
 # as it was.

@@ -30,22 +30,23 @@ from numba.core.registry import CPUDispatcher
 
 from . import _cache
 
-#: the cyclic collector's youngest-generation threshold while Numba compiles or
-#: loads kernels (CPython's default is 700)
+#: the cyclic collector's youngest-generation threshold while Numba compiles a
+#: kernel (CPython's default is 700)
 COMPILING_GC_THRESHOLD = 20_000
 
 
 class _FewerCollections(event.Listener):
-    """While Numba holds or waits for its compiler lock (compiling, or loading a cached
-    kernel), the cyclic collector runs every ``COMPILING_GC_THRESHOLD`` allocations
-    instead of every 700; the thresholds as they were come back when the last thread
-    leaves the lock.
+    """While Numba compiles a kernel (its ``numba:compile`` event, inside its
+    compiler lock), the cyclic collector runs every ``COMPILING_GC_THRESHOLD``
+    allocations instead of every 700; the thresholds as they were come back
+    when the outermost compilation ends.
 
-    A compilation makes millions of short-lived objects, and many that last: with
-    the default threshold the collections took about a seventh of a first
-    compilation (9 s of 62 on one core, most of it in full collections), with this
-    one about 3 s, for some 7 % more memory at its peak.  A threshold of 0 (the
-    collector's thresholds switched off) is left as it is.
+    A compilation makes millions of short-lived objects, and many that last:
+    with the default threshold the collections took 7-9 s of a first
+    compilation in one process (most of it in full collections), with this
+    one 3.4-3.7 s, for some 6 % more memory at its peak.  Thresholds switched
+    off (0) are left so, and thresholds that other code sets meanwhile are
+    not undone.
     """
 
     def __init__(self) -> None:
@@ -64,13 +65,16 @@ class _FewerCollections(event.Listener):
 
     def on_end(self, event: Any) -> None:
         with self._lock:
+            if self._inside == 0:
+                return  # (an end whose start another listener's failure cut short)
             self._inside -= 1
             if self._inside == 0 and self._saved is not None:
-                gc.set_threshold(*self._saved)
+                if gc.get_threshold() == (COMPILING_GC_THRESHOLD, *self._saved[1:]):
+                    gc.set_threshold(*self._saved)
                 self._saved = None
 
 
-event.register("numba:compiler_lock", _FewerCollections())
+event.register("numba:compile", _FewerCollections())
 
 
 class _Deferred(CPUDispatcher):

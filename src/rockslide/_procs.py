@@ -31,10 +31,13 @@ def frozen_for_fork() -> Iterator[None]:
 
     As Python's documentation of ``gc.freeze`` advises for a fork without exec:
     the children's collections then never walk the objects they inherit, so
-    they neither spend the time nor touch (and copy) those pages.  Unfrozen
-    afterwards, unless they were frozen before.
+    they neither spend the time nor touch (and copy) those pages.  The garbage
+    is collected first (so that none of it is frozen).  Unfrozen afterwards,
+    unless objects were frozen before: unfreezing would undo that freeze too,
+    so everything then stays frozen.
     """
     frozen_before = gc.get_freeze_count()
+    gc.collect()
     gc.freeze()
     try:
         yield

@@ -31,6 +31,8 @@ to it.
 
 from __future__ import annotations
 
+import copyreg
+import io
 import json
 import math
 import os
@@ -116,8 +118,8 @@ def _plain(row: dict) -> bool:
 #: the pickle protocol of the journal's rows (fixed: a store written by a newer
 #: Python is read by an older one)
 PICKLE_PROTOCOL = 5
-#: how a record's payload begins: a pickle of this protocol (with its frame), or JSON
-_STARTS = (b"\x80\x05\x95", b'{"')
+#: how a record's payload begins: a pickle of this protocol, or JSON
+_PICKLE_START, _JSON_START = b"\x80\x05", b'{"'
 #: the opcodes of the pickle of a dict of text, integers, floats, booleans and None
 _ROW_OPCODES = frozenset(
     {"PROTO", "FRAME", "STOP", "EMPTY_DICT", "MARK", "SETITEM", "SETITEMS", "MEMOIZE", "BINGET", "LONG_BINGET",
@@ -137,26 +139,33 @@ def encode(row: dict) -> tuple[bytes, dict]:
     return RECORD_HEAD.pack(len(payload), zlib.crc32(payload)) + payload, clean
 
 
+class _NoGlobals(pickle.Unpickler):
+    """An unpickler that names no class or function: every such lookup is refused."""
+
+    def find_class(self, module, name):
+        raise pickle.UnpicklingError(f"a journal record naming {module}.{name}")
+
+
 def _decode(payload: bytes) -> dict | None:
-    """The row of a record's payload, or ``None`` if it is not one :func:`encode` writes."""
+    """The row of a record's payload, or ``None`` if it is not one :func:`encode` writes.
+
+    A pickle puts something callable within reach only by naming it, which
+    ``_NoGlobals`` refuses, or by an extension code of ``copyreg``: where any
+    are registered, every opcode is checked before any is run (in Python,
+    some ten times as long).
+    """
     try:
-        if payload.startswith(_STARTS[1]):
+        if payload.startswith(_JSON_START):
             row = json.loads(payload)
             return row if type(row) is dict else None
-        # every opcode checked before any is run: only those of a row's dict get through
-        if not payload.startswith(_STARTS[0]) or any(op.name not in _ROW_OPCODES for op, _, _ in pickletools.genops(payload)):
+        if not payload.startswith(_PICKLE_START):
             return None
-        row = pickle.loads(payload)
+        if copyreg._extension_registry and any(op.name not in _ROW_OPCODES for op, _, _ in pickletools.genops(payload)):  # type: ignore[attr-defined]
+            return None
+        row = _NoGlobals(io.BytesIO(payload)).load()
     except Exception:  # noqa: BLE001 (any malformed payload is a damaged record)
         return None
     return row if type(row) is dict and _plain(row) else None
-
-
-def _next_start(data: bytes, pos: int) -> int:
-    """The first position after ``pos`` where a record may begin (by its payload's start)."""
-    head = RECORD_HEAD.size
-    found = [i - head for i in (data.find(s, pos + head + 1) for s in _STARTS) if i >= 0]
-    return min(found) if found else len(data)
 
 
 def read_records(data: bytes) -> list[dict]:
@@ -164,9 +173,12 @@ def read_records(data: bytes) -> list[dict]:
 
     After a bad record the next whole one is found by its payload's start and
     its checksum (a kill cuts only the last record written; anything else,
-    a hole left by a crash say, costs only the records it touches).
+    a hole left by a crash say, costs only the records it touches).  Each
+    start is searched for once past the last place it was found, so that a
+    read is linear in the journal's length however much of it is damaged.
     """
     rows, pos, head = [], 0, RECORD_HEAD.size
+    starts = {_PICKLE_START: -1, _JSON_START: -1}  # each start's next place found (-1: not yet searched)
     while pos + head <= len(data):
         n, crc = RECORD_HEAD.unpack_from(data, pos)
         end = pos + head + n
@@ -175,11 +187,19 @@ def read_records(data: bytes) -> list[dict]:
             payload = data[pos + head : end]
             if zlib.crc32(payload) == crc:
                 row = _decode(payload)
-        if row is None:
-            pos = _next_start(data, pos)
+        if row is not None:
+            rows.append(row)
+            pos = end
             continue
-        rows.append(row)
-        pos = end
+        # the first place after pos where a record's payload may begin
+        for s, at in starts.items():
+            if at != len(data) and at < pos + head + 1:
+                i = data.find(s, pos + head + 1)
+                starts[s] = len(data) if i < 0 else i
+        found = min(starts.values())
+        if found == len(data):
+            break
+        pos = found - head
     return rows
 
 
