@@ -42,9 +42,10 @@ class _FewerCollections(event.Listener):
     when the outermost compilation ends.
 
     A compilation makes millions of short-lived objects, and many that last:
-    with the default threshold the collections took 7-9 s of a first
+    with the default threshold the collections took 7-11 s of a first
     compilation in one process (most of it in full collections), with this
-    one 3.4-3.7 s, for some 6 % more memory at its peak.  Thresholds switched
+    one about half that (5.0-5.2 s where the default took 10.7 s), for some
+    10 % more memory at its peak (452 MB against 412).  Thresholds switched
     off (0) are left so, and thresholds that other code sets meanwhile are
     not undone.
     """
