@@ -13,9 +13,11 @@ whole record after it).
 A record is its payload's length and CRC-32, then the payload: the row's
 pickle where the row holds only text, integers, booleans, ``None`` and
 finite floats (a sweep's rows), else the row as strict JSON (NumPy scalars
-as Python numbers, undefined numbers as ``None``).  A pickle is read only
-if it is made of the opcodes of such a dict alone, so a journal cannot
-make the reader call anything.  Pickle rather than JSON for the common
+as Python numbers, undefined numbers as ``None``).  A pickle is read by
+an unpickler that names no class or function (and, where ``copyreg``
+extension codes are registered, only if made of the opcodes of such a dict
+alone), and kept only if it is such a row: a journal cannot make the
+reader call anything.  Pickle rather than JSON for the common
 rows: a sweep appends tens of thousands, and JSON-encoding one took several
 times as long.  A store of version 1 kept its journal as JSON lines
 (``_journal.jsonl``): one left by a killed sweep is read as well.
@@ -53,7 +55,7 @@ META = "_sweep.json"
 JOURNAL = "_journal.bin"
 #: the journal of a store of version 1 (a JSON line per row), read where one is left
 JOURNAL_V1 = "_journal.jsonl"
-#: what comes before each journal record's pickle: its length and its CRC-32
+#: what comes before each journal record's payload: its length and its CRC-32
 RECORD_HEAD = struct.Struct("<II")
 #: every row reaches the operating system as it completes (a killed process
 #: loses nothing); the disk itself is synced when a row arrives this long (s)
