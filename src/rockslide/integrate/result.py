@@ -187,9 +187,9 @@ class Result:
         """Plain-type dict of the outcome (JSON-ready); keys :data:`SUMMARY_KEYS` and ``events``
         (left out with ``events=False``: a sweep's row keeps them as :meth:`events_json`)."""
         log = self.event_log
-        t_rock = log.first("rocking")
-        t_ov = log.first("overturn")
-        t_slip = log.first("slip-onset")
+        t_rock = self.t_rock
+        t_ov = self.t_overturn
+        t_slip = self.t_first_slip
         st = self.stats
         out = {
             "status": self.status,
