@@ -20,7 +20,6 @@ processes share the work instead of doing it twice.
 """
 
 import gc
-import threading
 from typing import Any
 
 from numba import njit as _njit
@@ -50,29 +49,27 @@ class _FewerCollections(event.Listener):
     not undone.
     """
 
+    # (both events come inside the compiler lock: one thread at a time, nested compilations in order)
     def __init__(self) -> None:
-        self._lock = threading.Lock()
         self._inside = 0
         self._saved: tuple[int, int, int] | None = None
 
     def on_start(self, event: Any) -> None:
-        with self._lock:
-            if self._inside == 0:
-                saved = gc.get_threshold()
-                if 0 < saved[0] < COMPILING_GC_THRESHOLD:
-                    self._saved = saved
-                    gc.set_threshold(COMPILING_GC_THRESHOLD, saved[1], saved[2])
-            self._inside += 1
+        if self._inside == 0:
+            saved = gc.get_threshold()
+            if 0 < saved[0] < COMPILING_GC_THRESHOLD:
+                self._saved = saved
+                gc.set_threshold(COMPILING_GC_THRESHOLD, saved[1], saved[2])
+        self._inside += 1
 
     def on_end(self, event: Any) -> None:
-        with self._lock:
-            if self._inside == 0:
-                return  # (an end whose start another listener's failure cut short)
-            self._inside -= 1
-            if self._inside == 0 and self._saved is not None:
-                if gc.get_threshold() == (COMPILING_GC_THRESHOLD, *self._saved[1:]):
-                    gc.set_threshold(*self._saved)
-                self._saved = None
+        if self._inside == 0:
+            return  # (an end whose start another listener's failure cut short)
+        self._inside -= 1
+        if self._inside == 0 and self._saved is not None:
+            if gc.get_threshold() == (COMPILING_GC_THRESHOLD, *self._saved[1:]):
+                gc.set_threshold(*self._saved)
+            self._saved = None
 
 
 event.register("numba:compile", _FewerCollections())
