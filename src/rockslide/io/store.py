@@ -324,7 +324,7 @@ class RunStore:
             except Exception as exc:  # any reader error of a damaged part
                 self._unlock()
                 raise ParameterError(self.option, str(part), f"a readable Parquet part of the store ({type(exc).__name__})") from None
-        rows.extend(self._journal_rows())
+        rows.extend(journal_rows(self.path))
         out = self._once([{k: json_safe(v) for k, v in r.items()} for r in rows])
         if getattr(self, "_locked", False):
             # a writer knows its rows from now on: compact() needs not read them again
@@ -361,9 +361,6 @@ class RunStore:
         reader = cls.__new__(cls)
         reader.path, reader.key_fields, reader.option, reader._locked = path, tuple(key_fields), "store", False
         return reader.load()
-
-    def _journal_rows(self) -> list[dict]:
-        return journal_rows(self.path)
 
     # --- writing --------------------------------------------------------------
     def _write_part(self, rows: list[dict]) -> None:
@@ -407,7 +404,7 @@ class RunStore:
             return
         # the rows written since the last fold are at hand; a journal left by a killed
         # process (found at open) is read
-        rows = self._pending or self._journal_rows()
+        rows = self._pending or journal_rows(self.path)
         if rows:
             self._write_part(rows)
         # a kill between the part and this unlink only duplicates rows, which load() drops
