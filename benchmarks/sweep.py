@@ -6,8 +6,9 @@ process and on all local cores, with every row written to a results store
 as it completes; and the Python work per run (model, setup, result, row,
 store) against the time of the run itself: a third of the map's runs again,
 each one's time outside the compiled loop, the parts of it that are timed
-on their own (set-up, summary, events text) and its store append.
-Usage: python benchmarks/sweep.py [--workers N]
+on their own (set-up, summary, events text) and its store append.  The second table is measured ``--repeats`` times, one column each
+(the machine's speed drifts from minute to minute), with the median share.
+Usage: python benchmarks/sweep.py [--workers N] [--repeats N]
 """
 
 from __future__ import annotations
@@ -89,6 +90,7 @@ def overhead(spec, rows, step=3):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--workers", type=int, default=os.cpu_count())
+    ap.add_argument("--repeats", type=int, default=3, help="measurements of the Python work around a run (default 3)")
     args = ap.parse_args()
     spec = SweepSpec("nozaki2009", True, {}, axis(0.3, 1.5, 0.3, "f"), axis(5.0, 30.0, 0.5, "A"), tol=0.01)
     frequency_amplitude_map(SweepSpec("nozaki2009", True, {}, (1.0,), (6.0,), tol=1.0))  # compile
@@ -106,17 +108,24 @@ def main():
     print(f"|{'-' * 14}|{'-' * 7}:|{'-' * 10}:|{'-' * 9}:|")
     for name, n, dt, _ in rows:
         print(f"| {name:<12} | {n:>6} | {dt:>9.2f} | {n / dt:>8.1f} |")
-    mean_run, t_py, t_store, parts = overhead(spec, rows[0][3].rows)
+    measured = [overhead(spec, rows[0][3].rows) for _ in range(args.repeats)]
+    shares = [100 * (t_py + t_store) / mean_run for mean_run, t_py, t_store, _ in measured]
+    names = list(measured[0][3])
+
+    def line(label, values, fmt="{:>7.3f}"):
+        print(f"| {label:<40} | " + " | ".join(fmt.format(v) for v in values) + " |")
+
     print()
-    print(f"| {'per run':<40} | {'ms':>7} |")
-    print(f"|{'-' * 42}|{'-' * 8}:|")
-    print(f"| {'mean run of the map (run_point)':<40} | {mean_run * 1e3:>7.3f} |")
-    print(f"| {'Python work around a run':<40} | {t_py * 1e3:>7.3f} |")
-    for name, t in parts.items():
-        print(f"| {'  of it: ' + name:<40} | {t * 1e3:>7.3f} |")
-    print(f"| {'  of it: the rest (run, result, row)':<40} | {(t_py - sum(parts.values())) * 1e3:>7.3f} |")
-    print(f"| {'store append':<40} | {t_store * 1e3:>7.3f} |")
-    print(f"| {'share of the run':<40} | {100 * (t_py + t_store) / mean_run:>6.1f}% |")
+    print(f"| {'per run':<40} | " + " | ".join(f"{f'ms ({i + 1})':>7}" for i in range(len(measured))) + " |")
+    print(f"|{'-' * 42}|" + "|".join(f"{'-' * 8}:" for _ in measured) + "|")
+    line("mean run of the map (run_point)", [m[0] * 1e3 for m in measured])
+    line("Python work around a run", [m[1] * 1e3 for m in measured])
+    for name in names:
+        line("  of it: " + name, [m[3][name] * 1e3 for m in measured])
+    line("  of it: the rest (run, result, row)", [(m[1] - sum(m[3].values())) * 1e3 for m in measured])
+    line("store append", [m[2] * 1e3 for m in measured])
+    line("share of the run", shares, "{:>6.1f}%")
+    print(f"\nshare of the run, median of {len(shares)}: {statistics.median(shares):.1f}%")
 
 
 if __name__ == "__main__":
