@@ -6,8 +6,9 @@ process and on all local cores, with every row written to a results store
 as it completes; and the Python work per run (model, setup, result, row,
 store) against the time of the run itself: a third of the map's runs again,
 each one's time outside the compiled loop, the parts of it that are timed
-on their own (set-up, summary, events text) and its store append.  The second table is measured ``--repeats`` times, one column each
-(the machine's speed drifts from minute to minute), with the median share.
+on their own (set-up, summary, events text) and its store append.  The
+second table is measured ``--repeats`` times, one column each (the
+machine's speed drifts from minute to minute), with the median share.
 Usage: python benchmarks/sweep.py [--workers N] [--repeats N]
 """
 
@@ -92,6 +93,8 @@ def main():
     ap.add_argument("--workers", type=int, default=os.cpu_count())
     ap.add_argument("--repeats", type=int, default=3, help="measurements of the Python work around a run (default 3)")
     args = ap.parse_args()
+    if args.repeats < 1:
+        ap.error(f"--repeats: {args.repeats} given, at least 1 allowed")
     spec = SweepSpec("nozaki2009", True, {}, axis(0.3, 1.5, 0.3, "f"), axis(5.0, 30.0, 0.5, "A"), tol=0.01)
     frequency_amplitude_map(SweepSpec("nozaki2009", True, {}, (1.0,), (6.0,), tol=1.0))  # compile
     rows = []
