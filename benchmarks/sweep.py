@@ -25,7 +25,8 @@ from rockslide.integrate import hybrid, loop
 from rockslide.integrate.result import Result
 from rockslide.io import RunStore
 from rockslide.sweep import LocalExecutor, SerialExecutor, SweepSpec, axis, frequency_amplitude_map
-from rockslide.sweep.grid import run_point
+from rockslide.sweep.executors import MAX_BATCH
+from rockslide.sweep.grid import run_points
 
 #: the parts of a run's Python work timed on their own: (name, owner, attribute)
 PARTS = (
@@ -53,9 +54,11 @@ def _timed(owner, name, total, key):
 def overhead(spec, rows, step=3):
     """The Python work around a run against the run itself, in the runs of the map.
 
-    Every ``step``-th run of the map again, its time inside the compiled loop
-    (``loop.run_hybrid``, timed around each call) taken from its whole time
-    (model, setup, the loop, result, row), then a store append of its row:
+    Every ``step``-th run of the map again, in chunks of ``MAX_BATCH`` as a
+    sweep's workers run them (``grid.run_points``), the time inside the
+    compiled loop (``loop.run_hybrid``, timed around each call) taken from
+    the chunk's whole time (models, setups, the loops, results, rows), then
+    a store append of each row:
     the Python work and the run it serves are measured in the same moment
     (this machine's speed drifts from minute to minute).  The parts of
     :data:`PARTS` are timed as well.  Returns the mean run, the mean Python
@@ -68,13 +71,16 @@ def overhead(spec, rows, step=3):
     try:
         with tempfile.TemporaryDirectory() as d:
             store = RunStore(Path(d) / "s", {"bench": 1})
-            for r in rows[::step]:
-                task = spec.task(r["frequency"], r["amplitude"], r["kind"])
+            tasks = [spec.task(r["frequency"], r["amplitude"], r["kind"]) for r in rows[::step]]
+            for i in range(0, len(tasks), MAX_BATCH):
+                # in chunks, as a sweep's workers run them (grid.run_points)
+                chunk = tasks[i : i + MAX_BATCH]
                 inside = total["loop"]
                 t0 = time.perf_counter()
-                row = run_point(task)
+                out = run_points(chunk)
                 t1 = time.perf_counter()
-                store.append(row)
+                for row in out:
+                    store.append(row)
                 t2 = time.perf_counter()
                 t_run.append(t1 - t0)
                 t_py.append(t1 - t0 - (total["loop"] - inside))
@@ -83,9 +89,9 @@ def overhead(spec, rows, step=3):
     finally:
         for owner, attr, fn in originals:
             setattr(owner, attr, fn)
-    n = len(t_run)
+    n = len(tasks)
     parts = {name: total[name] / n for name, _, _ in PARTS}
-    return statistics.mean(t_run), statistics.mean(t_py), statistics.mean(t_store), parts
+    return sum(t_run) / n, sum(t_py) / n, sum(t_store) / n, parts
 
 
 def main():
@@ -121,7 +127,7 @@ def main():
     print()
     print(f"| {'per run':<40} | " + " | ".join(f"{f'ms ({i + 1})':>7}" for i in range(len(measured))) + " |")
     print(f"|{'-' * 42}|" + "|".join(f"{'-' * 8}:" for _ in measured) + "|")
-    line("mean run of the map (run_point)", [m[0] * 1e3 for m in measured])
+    line("mean run of the map (run_points)", [m[0] * 1e3 for m in measured])
     line("Python work around a run", [m[1] * 1e3 for m in measured])
     for name in names:
         line("  of it: " + name, [m[3][name] * 1e3 for m in measured])

@@ -98,18 +98,31 @@ def test_a_failed_run_is_recorded_and_the_sweep_goes_on(monkeypatch):
     assert row["status"] == "failed" and row["class"] == "failed" and "b" in row["message"]
     import rockslide.sweep.grid as grid
 
-    real = grid.simulate
+    real = grid.prepare
+
+    class Breaks:
+        """A run whose loop raises."""
+
+        def execute(self):
+            raise RuntimeError("injected failure in the loop")
 
     def flaky(model, exc, *a, **k):
+        # a failure in a chunk's first phase (setting up) and one in its second (the loop)
         if abs(exc.amplitude - 11.0) < 1e-9:
             raise RuntimeError("injected failure")
+        if abs(exc.amplitude - 8.0) < 1e-9:
+            return Breaks()
         return real(model, exc, *a, **k)
 
-    monkeypatch.setattr(grid, "simulate", flaky)
+    monkeypatch.setattr(grid, "prepare", flaky)
     spec = SweepSpec("nozaki2009", False, {}, (0.5,), axis(5.0, 14.0, 3.0, "amplitude"), tol=0.5)
     res = frequency_amplitude_map(spec, SerialExecutor())
-    failed = [r for r in res.rows if r["class"] == "failed"]
-    assert len(failed) == 1 and "injected failure" in failed[0]["message"]
+    failed = sorted((r for r in res.rows if r["class"] == "failed"), key=lambda r: r["amplitude"])
+    assert [r["amplitude"] for r in failed] == [8.0, 11.0]
+    assert "injected failure in the loop" in failed[0]["message"] and "injected failure" in failed[1]["message"]
+    assert all(r["status"] == "failed" and r["events"] == "[]" for r in failed)
+    ok = [r for r in res.rows if r["class"] != "failed"]
+    assert ok and all(r["status"] in ("completed", "overturned") for r in ok)
     assert len([r for r in res.rows if r["kind"] == "grid"]) == 4
 
 

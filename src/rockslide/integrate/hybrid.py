@@ -261,68 +261,97 @@ class _Run:
 
     # --- main loop -------------------------------------------------------------
     def run(self, theta0, omega0):
-        self.t_now = 0.0
-        try:
-            return self._run(theta0, omega0)
-        except ArithmeticError as exc:
-            # a division by zero or an overflow inside a step: the scales are beyond the model's arithmetic
-            self.flush()
-            if self.engine == "compiled" and hasattr(self, "lg"):
-                self.t_now = float(self.pr.lp[lp.LP_T])
-                self.flush_log()
-            t = self.t_now
-            return (
-                "failed",
-                (
-                    f"Numerical breakdown ({type(exc).__name__}) at t = {t:.9g} s: the masses, lengths or "
-                    "excitation are outside what the integrator can represent."
-                ),
-                t,
-            )
+        """Run from ``(theta0, omega0)``: ``(status, message, t_end)`` (:meth:`start`, then :meth:`execute`)."""
+        self.start(theta0, omega0)
+        return self.execute()
 
-    def _run(self, theta0, omega0):
-        t = 0.0
-        y, st = self.initial(theta0, omega0)
-        T0, V0 = kn.energy_terms(y, self.P)
+    def start(self, theta0, omega0):
+        """The initial state and, for the compiled loop, its bundles: everything of a run before its loop.
+
+        Apart from :meth:`execute` so that a sweep makes the starts of a chunk
+        of runs together, then runs their loops, then reads their results
+        (each phase's Python code then stays in the processor's caches, which
+        a compiled loop in between would have taken).  A bad ``theta0`` is
+        refused here (:class:`~rockslide.errors.ParameterError`).
+        """
+        self.t_now = 0.0
+        self.outcome = None
+        try:
+            y, st = self.initial(theta0, omega0)
+            T0, V0 = kn.energy_terms(y, self.P)
+        except ArithmeticError as exc:
+            self.outcome = self._breakdown(exc)
+            return
         self.stats[kn.ST_E0], self.stats[kn.ST_V0] = T0 + V0, V0
         self.y_last = y
         if self.start_beyond is not None:
             # asked for: a start with G beyond the pivot is overturned at once
-            self.save(t, y, st)
-            self.log(t, "overturn", self.start_beyond)
-            self.flush()
-            return "overturned", _overturned(t) + " It started beyond its tipping angle.", t
-        st = ContactState.seated() if st is None else st
+            self.save(0.0, y, st)
+            self.log(0.0, "overturn", self.start_beyond)
+            self.outcome = "overturned", _overturned(0.0) + " It started beyond its tipping angle.", 0.0
+            return
+        self.y0, self.st0 = y, ContactState.seated() if st is None else st
         if self.engine == "compiled":
-            status, message, t = self._run_compiled(y, st)
-        else:
-            status, message, t = self._run_reference(y, st)
+            self._compiled_bundles(self.y0, self.st0)
+
+    def execute(self):
+        """The run's loop from its :meth:`start`: ``(status, message, t_end)``."""
+        if self.outcome is None:
+            try:
+                if self.engine == "compiled":
+                    self.outcome = self._run_compiled()
+                else:
+                    self.outcome = self._run_reference(self.y0, self.st0)
+            except ArithmeticError as exc:
+                self.outcome = self._breakdown(exc)
+        status, message, t = self.outcome
         self.flush()
         if status != "failed":
             bad = self.broken_invariant()
             if bad:
-                status, message = "failed", bad
+                self.outcome = status, message, t = "failed", bad, t
         return status, message, t
 
+    def _breakdown(self, exc):
+        """The outcome of a division by zero or an overflow inside a step: the scales are beyond the model's arithmetic."""
+        self.flush()
+        if self.engine == "compiled" and hasattr(self, "lg"):
+            self.t_now = float(self.pr.lp[lp.LP_T])
+            self.flush_log()
+        t = self.t_now
+        return (
+            "failed",
+            (
+                f"Numerical breakdown ({type(exc).__name__}) at t = {t:.9g} s: the masses, lengths or "
+                "excitation are outside what the integrator can represent."
+            ),
+            t,
+        )
+
     # --- the compiled loop -------------------------------------------------------
-    def _run_compiled(self, y, st: ContactState):
+    def _compiled_bundles(self, y, st: ContactState):
+        """The compiled loop's bundles for a start at ``(y, st)``."""
         model = self.model
         law, plastic = model.impact.kernel(), model.impact.plastic().kernel()
         mu, mu0 = model.impact_friction
-        settings = lp.Settings(
+        self.settings = lp.Settings(
             float(self.duration), float(self.xtol), float(self.solver.first_step()), float(self.omega_rest),
             bool(self.fall), bool(model.slide), float(self.chooser.acc_tol), int(law[0]),
             np.array(law[1] + (0.0,)), int(plastic[0]), np.array(plastic[1] + (0.0,)), float(mu), float(mu0),
             self.chooser.Mdiag,
         )  # fmt: skip
-        con = kn.Contact(st.cs.copy(), st.sig.copy(), st.feat.copy(), self.enabled, _NO_EVENTS.copy(), self.touch_arm)
+        self.con = kn.Contact(st.cs.copy(), st.sig.copy(), st.feat.copy(), self.enabled, _NO_EVENTS.copy(), self.touch_arm)
         self.lg = lp.Log(np.empty((LOG_ROWS, lp.LG_WIDTH)), np.zeros(1))  # (each row is written whole by _log)
         lps = np.zeros(lp.N_LP)
         lps[lp.LP_LAST_SWITCH] = -1.0
         lps[lp.LP_T_NEG_LAMN] = lps[lp.LP_T_STATIC] = math.nan
         lps[lp.LP_EVENT_BUDGET] = self.guard.event_budget(0.0)
-        self.pr = pr = lp.Progress(lps, y.copy(), np.zeros((NSITE + 1, ZENO_COUNT)), np.zeros(NSITE + 1, dtype=np.int64), np.zeros(4))
-        y = y.copy()
+        self.pr = lp.Progress(lps, y.copy(), np.zeros((NSITE + 1, ZENO_COUNT)), np.zeros(NSITE + 1, dtype=np.int64), np.zeros(4))
+        self.y_run = y.copy()
+
+    def _run_compiled(self):
+        y, con, settings, pr = self.y_run, self.con, self.settings, self.pr
+        lps = pr.lp
         stopped = None
         while True:
             code = lp.run_hybrid(y, con, self.P, self.S, self.frc, self.tab, self.ctl, self.rec, self.rec_step, settings, self.lg, pr)
@@ -765,13 +794,39 @@ def simulate(
     ``overturned_start``: a ``theta0`` beyond the tipping angle is a run
     overturned at t = 0 (by default it is refused).
     """
+    run = prepare(
+        model, excitation, duration, method=method, rtol=rtol, dt=dt, solver=solver, theta0=theta0, omega0=omega0,
+        save_dt=save_dt, rocking_angle=rocking_angle, omega_rest=omega_rest, xtol=xtol, engine=engine,
+        max_steps=max_steps, max_events=max_events, max_wall=max_wall, overturned_start=overturned_start,
+    )  # fmt: skip
+    run.execute()
+    return result_of(run)
+
+
+def prepare(
+    model, excitation, duration=10.0, *, method="adaptive", rtol=None, dt=None, solver=None, theta0=0.0, omega0=0.0,
+    save_dt=None, rocking_angle=0.01, omega_rest=1e-6, xtol=1e-12, engine=None, max_steps=None, max_events=None,
+    max_wall=None, overturned_start=False,
+) -> _Run:  # fmt: skip
+    """:func:`simulate`'s run, checked and started but not run: ``run.execute()``, then :func:`result_of`.
+
+    (A sweep prepares a chunk of runs, executes them, then reads their
+    results: see :meth:`_Run.start`.)
+    """
     theta0 = check_finite("theta0", theta0)
     omega0 = check_finite("omega0", omega0)
     run = _make_run(
         model, excitation, duration, method, rtol, dt, solver, save_dt, rocking_angle, omega_rest, xtol, engine,
         max_steps, max_events, max_wall, overturned_start,
     )  # fmt: skip
-    status, message, t_end = run.run(theta0, omega0)
+    run.start(theta0, omega0)
+    return run
+
+
+def result_of(run: _Run) -> Result:
+    """The :class:`Result` of an executed run."""
+    status, message, t_end = run.outcome
+    model = run.model
     rows = np.vstack(run.rows) if run.rows else np.zeros((0, kn.ROW_WIDTH))
     series = partial(build_series, rows, model, run.P, run.S, run.exc_pack)
     st = run.stats

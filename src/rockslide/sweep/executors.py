@@ -24,8 +24,10 @@ import sys
 import threading
 import time
 from collections import deque
+from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, CancelledError, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
+from typing import NamedTuple
 
 from .._procs import frozen_for_fork
 from ..errors import ParameterError, SweepError
@@ -44,8 +46,22 @@ def batches(tasks: list, workers: int) -> list[list]:
     return [tasks[i : i + size] for i in range(0, len(tasks), size)]
 
 
+class Chunked(NamedTuple):
+    """A task function ``one`` and ``many``, the same for a chunk of tasks (``many(chunk) ==
+    [one(task) for task in chunk]``, made faster together): what :func:`run_batch` calls."""
+
+    one: Callable
+    many: Callable
+
+    def __call__(self, task):
+        return self.one(task)
+
+
 def run_batch(fn, chunk: list) -> list:
-    """``[fn(task) for task in chunk]`` (top level, so that any executor can ship it)."""
+    """``[fn(task) for task in chunk]``, by ``fn.many`` for a :class:`Chunked` ``fn`` (top level, so
+    that any executor can ship it)."""
+    if isinstance(fn, Chunked):
+        return fn.many(chunk)
     return [fn(task) for task in chunk]
 
 
@@ -58,8 +74,9 @@ class SerialExecutor:
         pass
 
     def map_unordered(self, fn, tasks):
-        for task in tasks:
-            yield fn(task)
+        # in chunks as the workers of the other executors take them (see Chunked)
+        for chunk in batches(list(tasks), 1):
+            yield from run_batch(fn, chunk)
 
     def close(self, abort: bool = False):
         pass

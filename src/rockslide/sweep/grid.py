@@ -24,7 +24,7 @@ import numpy as np
 from .._version import __version__
 from ..errors import ParameterError, check_positive
 from ..excitation import Sine
-from ..integrate import simulate
+from ..integrate.hybrid import prepare, result_of
 from ..integrate.result import SUMMARY_KEYS
 
 CLASSES = ("rest", "rocking", "overturned")
@@ -116,26 +116,61 @@ def run_point(task: tuple) -> dict:
     Top-level and exception-safe so that any executor can ship it; a run
     that fails is returned with its message.
     """
-    name, slide, overrides, f, a, duration, method, rtol, dt, kind = task
-    row = {"frequency": f, "amplitude": a, "kind": kind}
-    t0 = time.perf_counter()
-    try:
-        model, columns = _model_of(name, slide, _overrides_key(overrides))
-        row.update(columns)
-        res = simulate(model, Sine(a, f), duration, method=method, rtol=rtol, dt=dt, save_dt=-1.0)
-        s = res.summary(events=False)  # (its keys are SUMMARY_KEYS)
-        row.update(s)
-        row["events"] = res.events_json()
-        row["class"] = classify(s)
-    except Exception as exc:  # a failed run is recorded, never stops a sweep
-        row.update({k: None for k in SUMMARY_KEYS})
-        row["status"] = "failed"
-        row["message"] = f"{type(exc).__name__}: {exc}"
-        row["events"] = "[]"
-        row["class"] = "failed"
-    row.update({"duration": duration, "method": method, "rtol": rtol, "dt": dt, "version": __version__})
-    row["wall_time"] = time.perf_counter() - t0
-    return row
+    return run_points([task])[0]
+
+
+def run_points(tasks: list) -> list[dict]:
+    """The rows of :func:`run_point` for a chunk of tasks, in order, made in three phases.
+
+    The runs are all prepared (checks, arrays, starts), then all executed,
+    then all read into rows: each phase's Python code stays in the
+    processor's caches, which a compiled run between two would have taken
+    (it costs about a third of the Python work of a sweep's run).  A row's
+    ``wall_time`` adds up its own parts of the three phases.
+    """
+    rows: list[dict] = []
+    runs: list = []  # each run prepared, or the exception that ended it
+    times: list[float] = []
+    for task in tasks:
+        name, slide, overrides, f, a, duration, method, rtol, dt, kind = task
+        row = {"frequency": f, "amplitude": a, "kind": kind}
+        t0 = time.perf_counter()
+        try:
+            model, columns = _model_of(name, slide, _overrides_key(overrides))
+            row.update(columns)
+            runs.append(prepare(model, Sine(a, f), duration, method=method, rtol=rtol, dt=dt, save_dt=-1.0))
+        except Exception as exc:  # a failed run is recorded, never stops a sweep
+            runs.append(exc)
+        rows.append(row)
+        times.append(time.perf_counter() - t0)
+    for i, run in enumerate(runs):
+        if not isinstance(run, Exception):
+            t0 = time.perf_counter()
+            try:
+                run.execute()
+            except Exception as exc:  # (as above)
+                runs[i] = exc
+            times[i] += time.perf_counter() - t0
+    for row, task, run, t in zip(rows, tasks, runs, times, strict=True):
+        t0 = time.perf_counter()
+        try:
+            if isinstance(run, Exception):
+                raise run
+            res = result_of(run)
+            s = res.summary(events=False)  # (its keys are SUMMARY_KEYS)
+            row.update(s)
+            row["events"] = res.events_json()
+            row["class"] = classify(s)
+        except Exception as exc:  # (as above)
+            row.update({k: None for k in SUMMARY_KEYS})
+            row["status"] = "failed"
+            row["message"] = f"{type(exc).__name__}: {exc}"
+            row["events"] = "[]"
+            row["class"] = "failed"
+        duration, method, rtol, dt = task[5:9]
+        row.update({"duration": duration, "method": method, "rtol": rtol, "dt": dt, "version": __version__})
+        row["wall_time"] = t + time.perf_counter() - t0
+    return rows
 
 
 def _rocks(row) -> bool:
@@ -273,6 +308,12 @@ def run_indexed(item: tuple) -> tuple:
     return i, run_point(task)
 
 
+def run_indexed_many(items: list) -> list[tuple]:
+    """:func:`run_indexed` of a chunk of items, by :func:`run_points`."""
+    rows = run_points([task for _, task in items])
+    return [(i, row) for (i, _), row in zip(items, rows, strict=True)]
+
+
 def frequency_amplitude_maps(specs, executor=None, caches=None, on_result=None, on_total=None) -> list:
     """Run (or complete) several maps together; returns their :class:`MapResult` in order.
 
@@ -282,7 +323,7 @@ def frequency_amplitude_maps(specs, executor=None, caches=None, on_result=None, 
     threshold scans: the workers stay busy from one map to the next (a
     round waits for its last run).
     """
-    from .executors import SerialExecutor
+    from .executors import Chunked, SerialExecutor
 
     specs = list(specs)
     executor = executor or SerialExecutor()
@@ -300,7 +341,7 @@ def frequency_amplitude_maps(specs, executor=None, caches=None, on_result=None, 
                     todo.append((i, spec.task(k[0], k[1], kind)))
         if on_total and todo:
             on_total(len(todo))
-        for i, row in executor.map_unordered(run_indexed, todo):
+        for i, row in executor.map_unordered(Chunked(run_indexed, run_indexed_many), todo):
             caches[i][key(row["frequency"], row["amplitude"])] = row
             if on_result:
                 on_result(i, row)
