@@ -81,6 +81,13 @@ ENGINES = ("compiled", "python")
 _ALL_EVENTS = np.ones(NEV, dtype=np.bool_)
 _ALL_SITES = np.ones(NSITE, dtype=np.bool_)
 _NO_EVENTS = np.zeros(NEV, dtype=np.bool_)
+#: the seated state at rest, whose arrays the compiled loop's start copies (read-only)
+_SEATED = ContactState.seated()
+#: the saved states of a run that saved none (a sweep's), read-only
+_NO_ROWS = np.zeros((0, kn.ROW_WIDTH))
+_NO_ROWS.flags.writeable = False
+for _a in (_SEATED.cs, _SEATED.sig, _SEATED.feat):
+    _a.flags.writeable = False
 
 
 def _completed():
@@ -101,6 +108,28 @@ def _stalled(t):
 
 def _unresolved(t):
     return f"Impacts do not resolve at t = {t:.9g} s."
+
+
+def _settings(run: _Run) -> lp.Settings:
+    """The compiled loop's :class:`~rockslide.integrate.loop.Settings` of a run.
+
+    Made once per model and run parameters, and kept on the model (models
+    are immutable, and the compiled loop only reads them): a sweep's runs
+    differ in their excitation alone.
+    """
+    model, h_first = run.model, run.solver.first_step()
+    cache = model.__dict__.setdefault("_loop_settings", {})
+    key = (run.duration, run.xtol, h_first, run.omega_rest)
+    settings = cache.get(key)
+    if settings is None:
+        law, plastic = model.impact.kernel(), model.impact.plastic().kernel()
+        mu, mu0 = model.impact_friction
+        settings = cache[key] = lp.Settings(
+            float(run.duration), float(run.xtol), float(h_first), float(run.omega_rest), bool(run.fall),
+            bool(model.slide), float(run.chooser.acc_tol), int(law[0]), np.array(law[1] + (0.0,)), int(plastic[0]),
+            np.array(plastic[1] + (0.0,)), float(mu), float(mu0), run.chooser.Mdiag,
+        )  # fmt: skip
+    return settings
 
 
 class _Run:
@@ -290,9 +319,12 @@ class _Run:
             self.log(0.0, "overturn", self.start_beyond)
             self.outcome = "overturned", _overturned(0.0) + " It started beyond its tipping angle.", 0.0
             return
-        self.y0, self.st0 = y, ContactState.seated() if st is None else st
+        if st is None:
+            # seated at rest: the compiled loop takes copies of a state's arrays, the Python loop the arrays
+            st = _SEATED if self.engine == "compiled" else ContactState.seated()
+        self.y0, self.st0 = y, st
         if self.engine == "compiled":
-            self._compiled_bundles(self.y0, self.st0)
+            self._compiled_bundles(y, st)
 
     def execute(self):
         """The run's loop from its :meth:`start`: ``(status, message, t_end)``."""
@@ -331,15 +363,7 @@ class _Run:
     # --- the compiled loop -------------------------------------------------------
     def _compiled_bundles(self, y, st: ContactState):
         """The compiled loop's bundles for a start at ``(y, st)``."""
-        model = self.model
-        law, plastic = model.impact.kernel(), model.impact.plastic().kernel()
-        mu, mu0 = model.impact_friction
-        self.settings = lp.Settings(
-            float(self.duration), float(self.xtol), float(self.solver.first_step()), float(self.omega_rest),
-            bool(self.fall), bool(model.slide), float(self.chooser.acc_tol), int(law[0]),
-            np.array(law[1] + (0.0,)), int(plastic[0]), np.array(plastic[1] + (0.0,)), float(mu), float(mu0),
-            self.chooser.Mdiag,
-        )  # fmt: skip
+        self.settings = _settings(self)
         self.con = kn.Contact(st.cs.copy(), st.sig.copy(), st.feat.copy(), self.enabled, _NO_EVENTS.copy(), self.touch_arm)
         self.lg = lp.Log(np.empty((LOG_ROWS, lp.LG_WIDTH)), np.zeros(1))  # (each row is written whole by _log)
         lps = np.zeros(lp.N_LP)
@@ -827,7 +851,7 @@ def result_of(run: _Run) -> Result:
     """The :class:`Result` of an executed run."""
     status, message, t_end = run.outcome
     model = run.model
-    rows = np.vstack(run.rows) if run.rows else np.zeros((0, kn.ROW_WIDTH))
+    rows = np.vstack(run.rows) if run.rows else _NO_ROWS
     series = partial(build_series, rows, model, run.P, run.S, run.exc_pack)
     st = run.stats
     stats = {
