@@ -14,7 +14,7 @@ tests compare it with and the loop for impact laws written in Python.
 from __future__ import annotations
 
 import math
-from functools import partial
+from functools import cached_property, partial
 
 import numpy as np
 
@@ -208,7 +208,11 @@ class _Run:
         self.t_static_limit: float | None = None
         self.impact_times: list[float] = []
         self.site_impacts: list[list[float]] = [[] for _ in range(NSITE)]
-        self.chooser = ModeChooser(model, self.P, self.S, self.exc_pack)
+
+    @cached_property
+    def chooser(self) -> ModeChooser:
+        """The contact geometry at a switch (the Python loop's; a compiled run reads its masses and tolerance once per model)."""
+        return ModeChooser(self.model, self.P, self.S, self.exc_pack)
 
     # --- helpers -----------------------------------------------------------
     def site_name(self, k):
