@@ -114,3 +114,38 @@ def test_cli_guard(tmp_path):
     assert out["status"] == "failed" and "max_steps = 60" in out["message"]
     bad = subprocess.run([*cmd[:-1], "0.5"], capture_output=True, text=True, timeout=120)
     assert bad.returncode == 2 and "--max-steps" in bad.stderr and "Traceback" not in bad.stderr
+
+
+def test_each_run_of_a_sweep_chunk_has_its_own_wall_time(monkeypatch):
+    # a sweep sets up a chunk's runs before it runs any: each run's max_wall counts from its own loop
+    from rockslide.sweep.grid import run_point, run_points
+
+    tasks = [("housner-block", True, {}, 1.0, 2.0 + 0.01 * i, 1.0, "rk4", None, 1e-5, "grid") for i in range(8)]
+    run_point(tasks[0])  # compiled
+    t0 = time.perf_counter()
+    alone = [run_point(t) for t in tasks]
+    total = time.perf_counter() - t0
+    assert all(r["status"] == "completed" for r in alone)
+    # about five runs' time: each run is far inside it, the eight together well beyond it
+    monkeypatch.setattr(guards, "MAX_WALL", 0.6 * total)
+    rows = run_points(tasks)
+    assert [r["status"] for r in rows] == ["completed"] * 8, [r["message"] for r in rows]
+    assert [r["max_abs_theta"] for r in rows] == [r["max_abs_theta"] for r in alone]
+
+
+def test_a_serial_sweep_puts_a_tenth_of_a_second_of_runs_in_a_chunk_at_most():
+    from rockslide.sweep.executors import MAX_BATCH, SERIAL_CHUNK_SECONDS, Chunked, SerialExecutor
+
+    chunks = []
+
+    def many(tasks):
+        chunks.append(len(tasks))
+        time.sleep(0.02 * len(tasks))  # a run of 20 ms each
+        return list(tasks)
+
+    out = list(SerialExecutor().map_unordered(Chunked(lambda t: t, many), range(40)))
+    assert out == list(range(40))  # every task once, in order
+    # chunks grow from one run, doubling at most, to what fits in SERIAL_CHUNK_SECONDS (5 runs of
+    # 20 ms or more), and no further
+    assert chunks[:2] == [1, 2] and 3 <= max(chunks) <= min(MAX_BATCH, int(SERIAL_CHUNK_SECONDS / 0.02))
+    assert sum(chunks) == 40

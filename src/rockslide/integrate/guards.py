@@ -65,6 +65,11 @@ class Guard:
             wall = float(max_wall)
         return cls(steps, events, wall, time.monotonic())
 
+    def start_clock(self) -> None:
+        """Start the wall-time clock again: when the run's loop starts (a sweep sets up a chunk's runs
+        before it runs any, and each run has its own ``max_wall``)."""
+        self.t0 = time.monotonic()
+
     def step_budget(self, steps: float) -> float:
         """Steps after which the loop pauses next."""
         return float(min(steps + CHECK_STEPS, self.max_steps))

@@ -110,6 +110,10 @@ def _unresolved(t):
     return f"Impacts do not resolve at t = {t:.9g} s."
 
 
+#: the compiled loop's settings kept per model (one per duration, event tolerance, first step, rest speed)
+SETTINGS_KEPT = 16
+
+
 def _settings(run: _Run) -> lp.Settings:
     """The compiled loop's :class:`~rockslide.integrate.loop.Settings` of a run.
 
@@ -122,6 +126,8 @@ def _settings(run: _Run) -> lp.Settings:
     key = (run.duration, run.xtol, h_first, run.omega_rest)
     settings = cache.get(key)
     if settings is None:
+        if len(cache) >= SETTINGS_KEPT:
+            cache.clear()  # (a model run with ever new durations, say, keeps a few)
         law, plastic = model.impact.kernel(), model.impact.plastic().kernel()
         mu, mu0 = model.impact_friction
         settings = cache[key] = lp.Settings(
@@ -312,41 +318,40 @@ class _Run:
         try:
             y, st = self.initial(theta0, omega0)
             T0, V0 = kn.energy_terms(y, self.P)
+            self.stats[kn.ST_E0], self.stats[kn.ST_V0] = T0 + V0, V0
+            self.y_last = y
+            if self.start_beyond is not None:
+                # asked for: a start with G beyond the pivot is overturned at once
+                self.save(0.0, y, st)
+                self.log(0.0, "overturn", self.start_beyond)
+                self.outcome = "overturned", _overturned(0.0) + " It started beyond its tipping angle.", 0.0
+                return
+            if st is None:
+                # seated at rest: the compiled loop takes copies of a state's arrays, the Python loop the arrays
+                st = _SEATED if self.engine == "compiled" else ContactState.seated()
+            self.y0, self.st0 = y, st
+            if self.engine == "compiled":
+                self._compiled_bundles(y, st)
         except ArithmeticError as exc:
             self.outcome = self._breakdown(exc)
-            return
-        self.stats[kn.ST_E0], self.stats[kn.ST_V0] = T0 + V0, V0
-        self.y_last = y
-        if self.start_beyond is not None:
-            # asked for: a start with G beyond the pivot is overturned at once
-            self.save(0.0, y, st)
-            self.log(0.0, "overturn", self.start_beyond)
-            self.outcome = "overturned", _overturned(0.0) + " It started beyond its tipping angle.", 0.0
-            return
-        if st is None:
-            # seated at rest: the compiled loop takes copies of a state's arrays, the Python loop the arrays
-            st = _SEATED if self.engine == "compiled" else ContactState.seated()
-        self.y0, self.st0 = y, st
-        if self.engine == "compiled":
-            self._compiled_bundles(y, st)
 
     def execute(self):
-        """The run's loop from its :meth:`start`: ``(status, message, t_end)``."""
-        if self.outcome is None:
-            try:
+        """The run's loop from its :meth:`start`: ``(status, message, t_end)`` (also kept as ``outcome``)."""
+        self.guard.start_clock()
+        try:
+            if self.outcome is None:
                 if self.engine == "compiled":
                     self.outcome = self._run_compiled()
                 else:
                     self.outcome = self._run_reference(self.y0, self.st0)
-            except ArithmeticError as exc:
-                self.outcome = self._breakdown(exc)
-        status, message, t = self.outcome
-        self.flush()
-        if status != "failed":
-            bad = self.broken_invariant()
-            if bad:
-                self.outcome = status, message, t = "failed", bad, t
-        return status, message, t
+            self.flush()
+            if self.outcome[0] != "failed":
+                bad = self.broken_invariant()
+                if bad:
+                    self.outcome = "failed", bad, self.outcome[2]
+        except ArithmeticError as exc:
+            self.outcome = self._breakdown(exc)
+        return self.outcome
 
     def _breakdown(self, exc):
         """The outcome of a division by zero or an overflow inside a step: the scales are beyond the model's arithmetic."""
@@ -853,6 +858,8 @@ def prepare(
 
 def result_of(run: _Run) -> Result:
     """The :class:`Result` of an executed run."""
+    if run.outcome is None:
+        raise RuntimeError("result_of: the run has not been executed (run.execute())")
     status, message, t_end = run.outcome
     model = run.model
     rows = np.vstack(run.rows) if run.rows else _NO_ROWS

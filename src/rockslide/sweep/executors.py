@@ -65,8 +65,14 @@ def run_batch(fn, chunk: list) -> list:
     return [fn(task) for task in chunk]
 
 
+#: the work (s) a serial sweep puts in one chunk at most: a chunk's rows come when it completes
+#: (its runs set up, run and read together, see Chunked), so a Ctrl-C loses the finished runs of
+#: the chunk in progress and no more
+SERIAL_CHUNK_SECONDS = 0.1
+
+
 class SerialExecutor:
-    """Every run in this process, one after the other."""
+    """Every run in this process, one chunk after the other (see :data:`SERIAL_CHUNK_SECONDS`)."""
 
     name = "serial"
 
@@ -74,9 +80,18 @@ class SerialExecutor:
         pass
 
     def map_unordered(self, fn, tasks):
-        # in chunks as the workers of the other executors take them (see Chunked)
-        for chunk in batches(list(tasks), 1):
-            yield from run_batch(fn, chunk)
+        tasks = list(tasks)
+        i, size = 0, 1
+        while i < len(tasks):
+            chunk = tasks[i : i + size]
+            i += len(chunk)
+            t0 = time.perf_counter()
+            results = run_batch(fn, chunk)
+            per_task = (time.perf_counter() - t0) / len(chunk)
+            yield from results
+            # as many runs as take SERIAL_CHUNK_SECONDS, at most twice as many as this chunk's
+            fit = int(SERIAL_CHUNK_SECONDS / per_task) if per_task > 0 else MAX_BATCH
+            size = max(1, min(MAX_BATCH, 2 * len(chunk), fit))
 
     def close(self, abort: bool = False):
         pass
