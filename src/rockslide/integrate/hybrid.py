@@ -81,13 +81,19 @@ ENGINES = ("compiled", "python")
 _ALL_EVENTS = np.ones(NEV, dtype=np.bool_)
 _ALL_SITES = np.ones(NSITE, dtype=np.bool_)
 _NO_EVENTS = np.zeros(NEV, dtype=np.bool_)
+
+
+def _read_only(*arrays):
+    for a in arrays:
+        a.flags.writeable = False
+
+
 #: the seated state at rest, whose arrays the compiled loop's start copies (read-only)
 _SEATED = ContactState.seated()
+_read_only(_SEATED.cs, _SEATED.sig, _SEATED.feat)
 #: the saved states of a run that saved none (a sweep's), read-only
 _NO_ROWS = np.zeros((0, kn.ROW_WIDTH))
-_NO_ROWS.flags.writeable = False
-for _a in (_SEATED.cs, _SEATED.sig, _SEATED.feat):
-    _a.flags.writeable = False
+_read_only(_NO_ROWS)
 
 
 def _completed():

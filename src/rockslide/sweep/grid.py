@@ -125,7 +125,7 @@ def run_points(tasks: list) -> list[dict]:
     The runs are all prepared (checks, arrays, starts), then all executed,
     then all read into rows: each phase's Python code stays in the
     processor's caches, which a compiled run between two would have taken
-    (it costs about a third of the Python work of a sweep's run).  A row's
+    (the Python work of a sweep's run is about a third less).  A row's
     ``wall_time`` adds up its own parts of the three phases.
     """
     rows: list[dict] = []
