@@ -365,3 +365,18 @@ def test_forking_workers_freezes_the_collectors_objects_only_while_it_forks():
         assert gc.get_freeze_count() >= frozen  # frozen before: left frozen
     finally:
         gc.unfreeze()
+
+
+def test_a_sweep_row_is_the_summary_of_simulate_with_its_defaults():
+    # a sweep prepares its runs apart from simulate (hybrid.prepare), with simulate's defaults
+    from rockslide.integrate.hybrid import prepare
+    from rockslide.sweep.grid import run_points
+
+    tasks = [("nozaki2009", slide, {}, f, a, 10.0, "adaptive", None, None, "grid") for slide, f, a in
+             ((True, 1.2, 11.0), (False, 1.2, 11.0), (True, 0.5, 7.0))]  # fmt: skip
+    for task, row in zip(tasks, run_points(tasks), strict=True):
+        res = rs.simulate(rs.preset("nozaki2009", slide=task[1]), rs.Sine(task[4], task[3]), 10.0, save_dt=-1.0)
+        assert {k: row[k] for k in res.summary(events=False)} == res.summary(events=False)
+        assert row["events"] == res.events_json()
+    with pytest.raises(TypeError, match="rtoll"):
+        prepare(rs.preset("nozaki2009"), rs.Sine(11.0, 1.2), 1.0, rtoll=1e-9)

@@ -13,6 +13,7 @@ tests compare it with and the loop for impact laws written in Python.
 
 from __future__ import annotations
 
+import inspect
 import math
 from functools import cached_property, partial
 
@@ -842,24 +843,29 @@ def simulate(
     return result_of(run)
 
 
-def prepare(
-    model, excitation, duration=10.0, *, method="adaptive", rtol=None, dt=None, solver=None, theta0=0.0, omega0=0.0,
-    save_dt=None, rocking_angle=0.01, omega_rest=1e-6, xtol=1e-12, engine=None, max_steps=None, max_events=None,
-    max_wall=None, overturned_start=False,
-) -> _Run:  # fmt: skip
-    """:func:`simulate`'s run, checked and started but not run: ``run.execute()``, then :func:`result_of`.
+def prepare(model, excitation, duration, **options) -> _Run:
+    """:func:`simulate`'s run of the same arguments (its defaults where not given), checked and
+    started but not run: ``run.execute()``, then :func:`result_of`.
 
     (A sweep prepares a chunk of runs, executes them, then reads their
     results: see :meth:`_Run.start`.)
     """
-    theta0 = check_finite("theta0", theta0)
-    omega0 = check_finite("omega0", omega0)
+    unknown = options.keys() - _OPTIONS.keys()
+    if unknown:
+        raise TypeError(f"prepare() got unexpected keyword arguments {sorted(unknown)}")
+    o = {**_OPTIONS, **options}
+    theta0 = check_finite("theta0", o["theta0"])
+    omega0 = check_finite("omega0", o["omega0"])
     run = _make_run(
-        model, excitation, duration, method, rtol, dt, solver, save_dt, rocking_angle, omega_rest, xtol, engine,
-        max_steps, max_events, max_wall, overturned_start,
+        model, excitation, duration, o["method"], o["rtol"], o["dt"], o["solver"], o["save_dt"], o["rocking_angle"],
+        o["omega_rest"], o["xtol"], o["engine"], o["max_steps"], o["max_events"], o["max_wall"], o["overturned_start"],
     )  # fmt: skip
     run.start(theta0, omega0)
     return run
+
+
+#: :func:`simulate`'s keyword arguments and their defaults (the one place they are given)
+_OPTIONS = {name: p.default for name, p in inspect.signature(simulate).parameters.items() if p.kind is p.KEYWORD_ONLY}
 
 
 def result_of(run: _Run) -> Result:
