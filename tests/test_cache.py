@@ -3,7 +3,9 @@
 import os
 import subprocess
 import sys
+import time
 import types
+from pathlib import Path
 
 import pytest
 
@@ -67,6 +69,11 @@ def test_clearing_ends_a_running_helper_and_nothing_else(pid_file):
     sleeper = [sys.executable, "-c", "import time; time.sleep(60)"]
     helper = subprocess.Popen([*sleeper, "rockslide._compile_helper"])
     other = subprocess.Popen(sleeper)
+    # (until a child has exec'd its program, its command line is this process's)
+    deadline = time.monotonic() + 10.0
+    while b"rockslide._compile_helper" not in Path(f"/proc/{helper.pid}/cmdline").read_bytes():
+        assert time.monotonic() < deadline, "the helper's stand-in never started"
+        time.sleep(0.01)
     try:
         pid_file.write_text(str(other.pid))  # a stale file naming another process: left alone
         assert cache._helper_pid() == 0
