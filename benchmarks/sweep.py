@@ -4,9 +4,10 @@ Prints two tables: runs per second of the same map (``nozaki2009`` with
 slide, 0.3-1.5 Hz by 0.3, 5-30 m/s^2 by 0.5, thresholds to 0.01) on one
 process and on all local cores, with every row written to a results store
 as it completes; and the Python work per run (model, setup, result, row,
-store) against the time of the run itself: a third of the map's runs again,
-each one's time outside the compiled loop, the parts of it that are timed
-on their own (set-up, summary, events text) and its store append.  The
+store) against the time of the run itself: a third of the map's runs again
+in chunks as a sweep's workers run them, their time outside the compiled
+loops, the parts of it that are timed on their own (set-up, summary, events
+text) and the store appends of their rows.  The
 second table is measured ``--repeats`` times, one column each (the
 machine's speed drifts from minute to minute), with the median share.
 Usage: python benchmarks/sweep.py [--workers N] [--repeats N]
@@ -67,7 +68,7 @@ def overhead(spec, rows, step=3):
     total = dict.fromkeys(["loop", *(name for name, _, _ in PARTS)], 0.0)
     originals = [(loop, "run_hybrid", _timed(loop, "run_hybrid", total, "loop"))]
     originals += [(owner, attr, _timed(owner, attr, total, name)) for name, owner, attr in PARTS]
-    t_run, t_py, t_store = [], [], []
+    t_run = t_py = t_store = 0.0
     try:
         with tempfile.TemporaryDirectory() as d:
             store = RunStore(Path(d) / "s", {"bench": 1})
@@ -82,16 +83,16 @@ def overhead(spec, rows, step=3):
                 for row in out:
                     store.append(row)
                 t2 = time.perf_counter()
-                t_run.append(t1 - t0)
-                t_py.append(t1 - t0 - (total["loop"] - inside))
-                t_store.append(t2 - t1)
+                t_run += t1 - t0
+                t_py += t1 - t0 - (total["loop"] - inside)
+                t_store += t2 - t1
             store.close()
     finally:
         for owner, attr, fn in originals:
             setattr(owner, attr, fn)
     n = len(tasks)
     parts = {name: total[name] / n for name, _, _ in PARTS}
-    return sum(t_run) / n, sum(t_py) / n, sum(t_store) / n, parts
+    return t_run / n, t_py / n, t_store / n, parts
 
 
 def main():

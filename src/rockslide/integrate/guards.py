@@ -39,7 +39,8 @@ def _whole(name, value, default):
 
 @dataclass
 class Guard:
-    """The guards of one run and its clock (started when the guard is made).
+    """The guards of one run and its clock (started when the guard is made, and again when the
+    run's loop starts: :meth:`start_clock`).
 
     ``max_steps``: steps, accepted and rejected (default ``MAX_STEPS``, or
     twice the fixed steps of the run where that is more, up to

@@ -119,6 +119,15 @@ def run_point(task: tuple) -> dict:
     return run_points([task])[0]
 
 
+def _failed(row: dict, exc: Exception) -> None:
+    """A failed run's row: its summary undefined, its message the exception's."""
+    row.update({k: None for k in SUMMARY_KEYS})
+    row["status"] = "failed"
+    row["message"] = f"{type(exc).__name__}: {exc}"
+    row["events"] = "[]"
+    row["class"] = "failed"
+
+
 def run_points(tasks: list) -> list[dict]:
     """The rows of :func:`run_point` for a chunk of tasks, in order, made in three phases.
 
@@ -153,20 +162,17 @@ def run_points(tasks: list) -> list[dict]:
             times[i] += time.perf_counter() - t0
     for row, task, run, t in zip(rows, tasks, runs, times, strict=True):
         t0 = time.perf_counter()
-        try:
-            if isinstance(run, Exception):
-                raise run
-            res = result_of(run)
-            s = res.summary(events=False)  # (its keys are SUMMARY_KEYS)
-            row.update(s)
-            row["events"] = res.events_json()
-            row["class"] = classify(s)
-        except Exception as exc:  # (as above)
-            row.update({k: None for k in SUMMARY_KEYS})
-            row["status"] = "failed"
-            row["message"] = f"{type(exc).__name__}: {exc}"
-            row["events"] = "[]"
-            row["class"] = "failed"
+        if isinstance(run, Exception):
+            _failed(row, run)
+        else:
+            try:
+                res = result_of(run)
+                s = res.summary(events=False)  # (its keys are SUMMARY_KEYS)
+                row.update(s)
+                row["events"] = res.events_json()
+                row["class"] = classify(s)
+            except Exception as exc:  # (as above)
+                _failed(row, exc)
         duration, method, rtol, dt = task[5:9]
         row.update({"duration": duration, "method": method, "rtol": rtol, "dt": dt, "version": __version__})
         row["wall_time"] = t + time.perf_counter() - t0
