@@ -114,11 +114,12 @@ def test_dop853s_absolute_tolerance_follows_its_relative_one():
     assert Dop853(rtol=1e-12, atol=1e-9).atol == 1e-9
     with pytest.raises(rs.ParameterError, match="atol"):
         Dop853(atol=-1.0)
-    # a tighter rtol alone tightens the run.  The block released from rest at theta0 rocks on
-    # its corner until theta = 0; the time is the energy integral int dtheta / |theta'|, with
-    # |theta'|^2 = 4 p^2 sin(alpha - theta0 + x) sin(x), theta = theta0 - u^2, x = u^2 / 2
-    # (no cancellation), by 40-point Gauss-Legendre (smooth in u).  An atol held at 1e-10
-    # leaves the run at rtol 1e-12 1.3e-12 s off; following rtol, 2.4e-13 s.
+    # The block released from rest at theta0 rocks on its corner until theta = 0; the time is
+    # the energy integral int dtheta / |theta'|, with |theta'|^2 = 4 p^2 sin(alpha - theta0 + x)
+    # sin(x), theta = theta0 - u^2, x = u^2 / 2 (no cancellation), by 40-point Gauss-Legendre
+    # (smooth in u).  Rocking on its corner the run steps the tilt alone (dynamics.pivot), whose
+    # error is far below either tolerance here: the impact lands within the event tolerance
+    # xtol of the exact time, and with xtol 1e-14 within 3e-13 s (the integration's own error).
     M, I, g, b, h, th0 = 18000.0, 11580.0, 9.81, 0.7, 1.2, 0.15
     R, alpha = math.hypot(b, h), math.atan2(b, h)
     p2 = M * g * R / (I + M * R * R)
@@ -129,6 +130,8 @@ def test_dop853s_absolute_tolerance_follows_its_relative_one():
     model = rs.preset("housner-block")
     d = model.describe()
     assert (d["M"], d["I"], d["g"], d["b"], d["h"]) == (M, I, g, b, h)
-    r = rs.simulate(model, rs.Sine(0.0, 1.0), 0.5, theta0=th0, save_dt=-1, rtol=1e-12)
-    t_impact = next(e.t for e in r.events if e.kind == "impact")
-    assert abs(t_impact - t_exact) < 6e-13
+    for xtol, bound in ((1e-12, 1e-12), (1e-14, 3e-13)):
+        for rtol in (None, 1e-12):
+            r = rs.simulate(model, rs.Sine(0.0, 1.0), 0.5, theta0=th0, save_dt=-1, rtol=rtol, xtol=xtol)
+            t_impact = next(e.t for e in r.events if e.kind == "impact")
+            assert abs(t_impact - t_exact) < bound, (xtol, rtol, t_impact - t_exact)

@@ -12,7 +12,7 @@ import pytest
 
 import rockslide as rs
 from rockslide.contact.geometry import n_params
-from rockslide.contact.jacobians import constraint_terms, n_rows
+from rockslide.contact.jacobians import constraint_terms, n_rows, rolling_terms
 from rockslide.dynamics.augmented import contact_moment
 from rockslide.dynamics.rates import accelerations, accelerations_full
 from rockslide.dynamics.reduced import new_work
@@ -153,3 +153,81 @@ def test_pivot_closed_forms_equal_the_general_elimination_to_the_bit(pair):
             used += 1
             slipping += int(cs[k] == 2)
     assert used > 500 and slipping > 40, (used, slipping)
+
+
+def _pivot_states():
+    """``(run, t, y, cs, sig, feat, aX, aY, pair)`` of the visited states rocking on a sticking
+    corner on flat ground or face on a rounded support."""
+    from rockslide.dynamics import pivot as pv
+
+    for case in (CASES[0], CASES[1], CASES[2], ("housner-block", False, {}, rs.Sine(11.0, 1.2), 4.0)):
+        _, run, rows = visited_states(*case)
+        for row in rows:
+            t, y, cs, sig, feat, aX, aY = saved_state(run, row)
+            pair = pv.pivot_kind(cs, feat, run.S)
+            if pair != pv.PIVOT_NONE:
+                yield run, t, y, cs, sig, feat, aX, aY, pair
+
+
+def test_one_degree_of_freedom_equation_equals_the_elimination_on_the_constraints():
+    """Rocking on a sticking corner on flat ground or face on a rounded support, the tilt's
+    equation of :mod:`rockslide.dynamics.pivot` (the augmented system projected on the one motion
+    the constraints allow) gives the elimination's theta'' (:mod:`rockslide.dynamics.reduced`) at
+    every such visited state, to round-off; the state it makes of ``theta, theta'`` is the visited
+    one, and keeps every constraint row and the rolling row, in positions and in velocities."""
+    from rockslide.dynamics import pivot as pv
+
+    checked = {pv.POINT_ON_LINE: 0, pv.LINE_ON_ARC: 0}
+    anc = np.empty(pv.AN_WIDTH)
+    for run, t, y, cs, sig, feat, aX, aY, pair in _pivot_states():
+        P, S = run.P, run.S
+        k = int(np.flatnonzero(cs != OPEN)[0])
+        site = S[k, feat[k]]
+        pv.anchor(pair, k, site, y, P, anc)
+        on = y.copy()
+        pv.pivot_state(anc, y[2], y[NQ + 2], on)
+        np.testing.assert_allclose(on[: 2 * NQ], y[: 2 * NQ], rtol=0, atol=1e-9 * (1.0 + np.max(np.abs(y[: 2 * NQ]))))
+        # the constraints, written out by contact.jacobians, at a tilt the anchor has not seen
+        th = y[2] + 0.01
+        pv.pivot_state(anc, th, y[NQ + 2], on)
+        i0 = s_index(k)
+        C, Cq, Cs, gam = np.empty(3), np.empty((3, 3)), np.empty((3, 2)), np.empty(3)
+        constraint_terms(site, on[:3], on[i0 : i0 + 2], on[NQ : NQ + 3], on[NQ + i0 : NQ + i0 + 2], C, Cq, Cs, gam)
+        nr, ns = n_rows(site), n_params(site)
+        sd = on[NQ + i0 : NQ + i0 + 2] if ns == 2 else on[NQ + i0 + 1 : NQ + i0 + 2]
+        assert np.max(np.abs(C[:nr])) < 1e-12 and np.max(np.abs(Cq[:nr] @ on[NQ : NQ + 3] + Cs[:nr, :ns] @ sd)) < 1e-12
+        B = np.empty(3)
+        rolling_terms(site, on[:3], on[i0 : i0 + 2], on[NQ : NQ + 3], on[NQ + i0 : NQ + i0 + 2], B)
+        assert abs(B @ on[NQ : NQ + 3]) < 1e-12
+        # theta'' of the tilt's equation and of the elimination, and the rates of X, Y
+        thdd, Xd, Yd = pv.tilt_rates(anc, on[2], on[NQ + 2], aX, aY)
+        yd, lam = np.empty(NY), np.empty((NSITE, 2))
+        accelerations(cs, sig, feat, on, aX, aY, P, S, yd, lam, new_work())
+        assert abs(thdd - yd[NQ + 2]) <= 1e-12 * (1.0 + abs(yd[NQ + 2])), (t, thdd, yd[NQ + 2])
+        assert (Xd, Yd) == (on[NQ], on[NQ + 1])
+        checked[pair] += 1
+    assert min(checked.values()) > 100, checked
+
+
+def test_coordinate_errors_are_the_derivatives_of_the_state():
+    """The errors the step control gives the coordinates made of the tilt
+    (:func:`~rockslide.dynamics.pivot.coordinate_errors`) are the derivatives of
+    :func:`~rockslide.dynamics.pivot.pivot_state` by the tilt and by its rate (central differences)."""
+    from rockslide.dynamics import pivot as pv
+
+    anc = np.empty(pv.AN_WIDTH)
+    seen = set()
+    for run, _t, y, cs, _sig, feat, _aX, _aY, pair in _pivot_states():
+        if pair in seen:
+            continue
+        seen.add(pair)
+        k = int(np.flatnonzero(cs != OPEN)[0])
+        pv.anchor(pair, k, run.S[k, feat[k]], y, run.P, anc)
+        th, om, d = y[2], y[NQ + 2] + 0.3, 1e-6
+        for e_th, e_om in ((1.0, 0.0), (0.0, 1.0)):
+            hi, lo, err = y.copy(), y.copy(), np.empty(2 * NQ)
+            pv.pivot_state(anc, th + d * e_th, om + d * e_om, hi)
+            pv.pivot_state(anc, th - d * e_th, om - d * e_om, lo)
+            pv.coordinate_errors(anc, th, om, e_th, e_om, err)
+            np.testing.assert_allclose(err, (hi - lo)[: 2 * NQ] / (2 * d), rtol=0, atol=1e-8)
+    assert seen == {pv.POINT_ON_LINE, pv.LINE_ON_ARC}

@@ -122,8 +122,11 @@ def test_a_scheduler_address_that_is_not_one_is_a_clean_error(capsys):
 
 
 def test_a_numerical_breakdown_ends_the_run_failed():
+    # rates beyond floating point end the run at once: as an arithmetic error inside a step, or
+    # (stepping the tilt alone, dynamics.pivot) as steps that never become finite
     res = rs.simulate(rs.preset("nozaki2009"), rs.Sine(1e50, 1.2), 1.0)
-    assert res.status == "failed" and "Numerical breakdown" in res.message
+    assert res.status == "failed" and res.t_end < 1e-6, (res.status, res.t_end)
+    assert "Numerical breakdown" in res.message or "Step size fell below its floor" in res.message, res.message
 
 
 def test_inputs_that_make_no_sense_are_refused():

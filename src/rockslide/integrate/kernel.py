@@ -21,6 +21,17 @@ from .._alloc import B1, F8, empty, zeros
 from .._jit import njit
 from ..contact.geometry import BODY, base_normal, closest_contact, n_params, profile_eval, rotate
 from ..contact.jacobians import J_C, J_Q, J_S, constraint_rows, n_rows
+from ..dynamics.pivot import (
+    AN_KIND,
+    AN_M,
+    AN_WIDTH,
+    PIVOT_NONE,
+    anchor,
+    coordinate_errors,
+    pivot_kind,
+    pivot_state,
+    tilt_rates,
+)  # fmt: skip
 from ..dynamics.rates import accelerations
 from ..dynamics.reduced import new_work
 from ..dynamics.state import (
@@ -174,7 +185,8 @@ class Recorder(NamedTuple):
 class Bracket(NamedTuple):
     """The step holding an event: start ``y0``, stages ``K``, dense output ``Pd``,
     event values ``G`` at the ends of the crossing's sub-interval, the crossing
-    events ``mask`` and ``tsub = [TA, TB, T0, H, H_PROPOSED]``."""
+    events ``mask``, ``tsub = [TA, TB, T0, H, H_PROPOSED]`` and the anchor ``anc``
+    of a step rocking on a sticking pivot (see :func:`step_state`)."""
 
     y0: np.ndarray
     K: np.ndarray
@@ -183,6 +195,7 @@ class Bracket(NamedTuple):
     tsub: np.ndarray
     mask: np.ndarray
     n_sub: int
+    anc: np.ndarray
 
 
 class Scratch(NamedTuple):
@@ -197,7 +210,8 @@ class Scratch(NamedTuple):
     sign test's; ``em``, ``em3``: the error estimates; ``roots``: the
     located events; ``bst``: Brent's state; ``wk``: the rates' work arrays;
     ``wsub``: the dense-output weights of the interior samples (row j - 1 at
-    ``theta = j / (n_sub + 1)``, from :func:`dense_weights`).
+    ``theta = j / (n_sub + 1)``, from :func:`dense_weights`); ``anc``: the
+    anchor of a state rocking on a sticking pivot (see :func:`_pivot_stages`).
     """
 
     K: np.ndarray
@@ -222,6 +236,7 @@ class Scratch(NamedTuple):
     bst: np.ndarray
     wk: tuple
     wsub: np.ndarray
+    anc: np.ndarray
 
 
 @njit(cache=True, inline="always")
@@ -237,7 +252,7 @@ def new_scratch(tab, n_sub):
         empty((n_stages, NY), F8), empty(NY, F8), empty(NY, F8), empty(NY, F8), empty(NY, F8), empty(NY, F8),
         empty((NSITE, 2), F8), empty(NEV, F8), empty(NEV, F8), empty((nsamp, NEV), F8), empty(nsamp, F8),
         empty(nsamp, F8), empty((nsamp, 3), F8), empty(3, F8), zeros(NEV, B1), zeros(NEV, B1), empty(NERR, F8),
-        empty(NERR, F8), empty(NEV, F8), empty(8, F8), new_work(), wsub,
+        empty(NERR, F8), empty(NEV, F8), empty(8, F8), new_work(), wsub, empty(AN_WIDTH, F8),
     )  # fmt: skip
 
 
@@ -247,6 +262,7 @@ def new_bracket(tab, n_sub):
     (see :mod:`rockslide._alloc`)."""
     return Bracket(
         empty(NY, F8), empty((tab.b.shape[0], NY), F8), tab.Pd, empty((2, NEV), F8), empty(5, F8), zeros(NEV, B1), n_sub,
+        empty(AN_WIDTH, F8),
     )  # fmt: skip
 
 
@@ -511,10 +527,33 @@ def dense_tilt(y0, K, Pd, h, theta):
 
 
 @njit(cache=True, _nrt=False)
+def step_state(y0, K, Pd, h, theta, anc, out):
+    """The state at ``t0 + theta h`` of a step (into ``out``): :func:`dense_eval`, or for a step rocking
+    on a sticking pivot (``anc``, see :func:`_pivot_stages`) the tilt, its rate and the work on the
+    dense output (the same sums) and every other coordinate made from them, on the constraints."""
+    if anc[AN_KIND] == PIVOT_NONE:
+        dense_eval(y0, K, Pd, h, theta, out)
+        return
+    for m in range(NY):
+        out[m] = y0[m]
+    th = y0[2]
+    om = y0[NQ + 2]
+    p = _powers(theta)
+    for i in range(Pd.shape[0]):
+        w = _dense_weight(Pd, i, p)
+        if w != 0.0:
+            hw = h * w
+            th += hw * K[i, 2]
+            om += hw * K[i, NQ + 2]
+            out[IW] += hw * K[i, IW]
+    pivot_state(anc, th, om, out)
+
+
+@njit(cache=True, _nrt=False)
 def _event_value(k, t, br, con, P, S, frc, wk, y, g, yd, lam):
     """Event ``k`` at time ``t`` of the bracketed step, on its dense output."""
     h = br.tsub[BR_H]
-    dense_eval(br.y0, br.K, br.Pd, h, (t - br.tsub[BR_T0]) / h, y)
+    step_state(br.y0, br.K, br.Pd, h, (t - br.tsub[BR_T0]) / h, br.anc, y)
     if EV_GAP <= k < EV_GAP + NSITE and con.cs[k - EV_GAP] == OPEN:
         # an impact's gap is geometry alone: no contact forces to solve
         return open_site_event(S, k - EV_GAP, y, con.touch_arm[k - EV_GAP])[1]
@@ -550,7 +589,7 @@ def locate_first(br, con, P, S, frc, xtol, stats, sc, y_e):
     t_e = roots[k]
     t0 = br.tsub[BR_T0]
     h = br.tsub[BR_H]
-    dense_eval(br.y0, br.K, br.Pd, h, (t_e - t0) / h, y_e)
+    step_state(br.y0, br.K, br.Pd, h, (t_e - t0) / h, br.anc, y_e)
     project(con.cs, con.feat, y_e, P, S, sc.wk)
     energy_check(y_e, P, stats)
     partial_step_stats(t0, h, br.y0, br.K, br.Pd, t_e, br.n_sub, stats, bst)
@@ -658,7 +697,7 @@ def record_until(rec, br, t_e, cs, sig, feat, y):
     h = br.tsub[BR_H]
     ts = rec.pos[REC_LAST] + rec.save_dt
     while ts < t_e:
-        dense_eval(br.y0, br.K, br.Pd, h, (ts - t0) / h, y)
+        step_state(br.y0, br.K, br.Pd, h, (ts - t0) / h, br.anc, y)
         record_row(rec.buf, rec.pos, ts, y, cs, sig, feat)
         ts = rec.pos[REC_LAST] + rec.save_dt
 
@@ -701,6 +740,12 @@ def error_norm(K, e, e3, n_step, y, ynew, h, atol, rtol, em, em3):
         for m in range(NERR):
             em[m] += ei * K[i, m]
             em3[m] += e3i * K[i, m]
+    return _scaled_norm(em, em3, y, ynew, h, atol, rtol)
+
+
+@njit(cache=True, inline="always", _nrt=False)
+def _scaled_norm(em, em3, y, ynew, h, atol, rtol):
+    """:func:`error_norm` from the estimates ``em``, ``em3`` (per unit step) of the positions and rates."""
     err5 = 0.0
     err3 = 0.0
     for m in range(NERR):
@@ -712,6 +757,64 @@ def error_norm(K, e, e3, n_step, y, ynew, h, atol, rtol, em, em3):
     if err3 == 0.0:
         return math.sqrt(err5 / ERR_DIM)
     return err5 / math.sqrt((err5 + 0.01 * err3) * ERR_DIM)
+
+
+@njit(cache=True, _nrt=False)
+def pivot_error_norm(K, e, e3, n_step, y, ynew, h, atol, rtol, anc, em, em3):
+    """:func:`error_norm` of a step rocking on a sticking pivot (:func:`_pivot_stages`): the estimates
+    of the tilt and its rate, and those they make of the other coordinates, functions of the tilt
+    (:func:`~rockslide.dynamics.pivot.coordinate_errors`)."""
+    e_th = e_om = e3_th = e3_om = 0.0
+    for i in range(n_step):
+        e_th += e[i] * K[i, 2]
+        e_om += e[i] * K[i, NQ + 2]
+        e3_th += e3[i] * K[i, 2]
+        e3_om += e3[i] * K[i, NQ + 2]
+    coordinate_errors(anc, ynew[2], ynew[NQ + 2], e_th, e_om, em)
+    coordinate_errors(anc, ynew[2], ynew[NQ + 2], e3_th, e3_om, em3)
+    return _scaled_norm(em, em3, y, ynew, h, atol, rtol)
+
+
+@njit(cache=True, _nrt=False)
+def _pivot_stages(i0, i1, t, h, y, K, A, c, anc, frc):
+    """Stages ``i0 .. i1 - 1`` of a step rocking on a sticking pivot (:mod:`rockslide.dynamics.pivot`).
+
+    Only the tilt and its rate are summed, as :func:`_stages` sums them:
+    every other coordinate is a function of the tilt (``anc``: what stays
+    while the pivot sticks), made where a state is needed (:func:`step_state`,
+    :func:`_pivot_dense`).  Each stage's ``theta'``, ``theta''`` and work rate
+    go into ``K``; nothing else of its row is read.
+    """
+    M = anc[AN_M]
+    for i in range(i0, i1):
+        th = y[2]
+        om = y[NQ + 2]
+        for j in range(i):
+            a = h * A[i, j]
+            if a != 0.0:
+                th += a * K[j, 2]
+                om += a * K[j, NQ + 2]
+        aX, aY = exc_eval(t + c[i] * h, frc.kind, frc.par, frc.tab)
+        thdd, Xd, Yd = tilt_rates(anc, th, om, aX, aY)
+        K[i, 2] = om
+        K[i, NQ + 2] = thdd
+        K[i, IW] = -M * (aX * Xd + aY * Yd)
+
+
+@njit(cache=True, _nrt=False)
+def _pivot_dense(y, K, w, h, anc, out):
+    """:func:`dense_at` of a pivot step: the tilt and its rate summed as there, the rest from them."""
+    for m in range(NY):
+        out[m] = y[m]
+    th = y[2]
+    om = y[NQ + 2]
+    for i in range(w.shape[0]):
+        wi = w[i]
+        if wi != 0.0:
+            hw = h * wi
+            th += hw * K[i, 2]
+            om += hw * K[i, NQ + 2]
+    pivot_state(anc, th, om, out)
 
 
 @njit(cache=True, _nrt=False)
@@ -819,6 +922,14 @@ def advance(y, t, t_end, h, con, P, S, frc, tab, ctl, rec, br, sc):
         for i in range(ns):
             for m in range(NY):
                 K[i, m] = 0.0
+    # rocking on a sticking pivot of the usual pairs: one degree of freedom (dynamics.pivot),
+    # anchored at the state's start (on its constraints: every step's state is made from it)
+    pair = pivot_kind(cs, feat, S)
+    anc = sc.anc
+    anc[AN_KIND] = pair
+    if pair != PIVOT_NONE:
+        kp = mode_of(cs)[1]
+        anchor(pair, kp, S[kp, feat[kp]], y, P, anc)
     if h < 0.0:
         # the first step after a switch.  Rocking on a pivot: after an impact the
         # released site comes down again within about 2 |theta'| / |theta''|; a
@@ -865,19 +976,35 @@ def advance(y, t, t_end, h, con, P, S, frc, tab, ctl, rec, br, sc):
             for m in range(NY):
                 K[0, m] = k0[m]
             # (np.int64: a literal 1 would compile _stages a second time)
-            _stages(np.int64(1), n_step, t, h, y, K, A, c, cs, sig, feat, P, S, frc, ytmp, yd, lam, wk)
-            for m in range(NY):
-                ynew[m] = y[m]
-            for i in range(n_step):
-                hb = h * b[i]
+            if pair != PIVOT_NONE:
+                _pivot_stages(np.int64(1), n_step, t, h, y, K, A, c, anc, frc)
                 for m in range(NY):
-                    ynew[m] += hb * K[i, m]
+                    ynew[m] = y[m]
+                th = y[2]
+                om = y[NQ + 2]
+                for i in range(n_step):
+                    hb = h * b[i]
+                    th += hb * K[i, 2]
+                    om += hb * K[i, NQ + 2]
+                    ynew[IW] += hb * K[i, IW]
+                pivot_state(anc, th, om, ynew)
+            else:
+                _stages(np.int64(1), n_step, t, h, y, K, A, c, cs, sig, feat, P, S, frc, ytmp, yd, lam, wk)
+                for m in range(NY):
+                    ynew[m] = y[m]
+                for i in range(n_step):
+                    hb = h * b[i]
+                    for m in range(NY):
+                        ynew[m] += hb * K[i, m]
             ok = True
             for m in range(NY):
                 if not math.isfinite(ynew[m]):
                     ok = False
             if ctl.adaptive:
-                err = error_norm(K, e, e3, n_step, y, ynew, h, ctl.atol, ctl.rtol, em, em3)
+                if pair != PIVOT_NONE:
+                    err = pivot_error_norm(K, e, e3, n_step, y, ynew, h, ctl.atol, ctl.rtol, anc, em, em3)
+                else:
+                    err = error_norm(K, e, e3, n_step, y, ynew, h, ctl.atol, ctl.rtol, em, em3)
                 if not ok or not math.isfinite(err):
                     err = ERR_FAILED
                 if err > 1.0:
@@ -892,7 +1019,8 @@ def advance(y, t, t_end, h, con, P, S, frc, tab, ctl, rec, br, sc):
                     return STEP_FAILED, t, h
                 fac = 1.0
         tn = t + h
-        res = project(cs, feat, ynew, P, S, wk)
+        # (a pivot step's state is made on the constraints: nothing to project)
+        res = project(cs, feat, ynew, P, S, wk) if pair == PIVOT_NONE else 0.0
         # event samples: start, n_sub interior points on the dense output, end.  The end's
         # first: its rates (at the projected state) are the next step's first stage and, with
         # tab.fsal, the dense output's stage at the end, which the other dense stages read
@@ -911,12 +1039,17 @@ def advance(y, t, t_end, h, con, P, S, frc, tab, ctl, rec, br, sc):
                 for m in range(NY):
                     K[n_step, m] = yd_end[m]
                 i_dense = n_step + 1
-            _stages(i_dense, ns, t, h, y, K, A, c, cs, sig, feat, P, S, frc, ytmp, yd, lam, wk)
+            if pair != PIVOT_NONE:
+                _pivot_stages(i_dense, ns, t, h, y, K, A, c, anc, frc)
+            else:
+                _stages(i_dense, ns, t, h, y, K, A, c, cs, sig, feat, P, S, frc, ytmp, yd, lam, wk)
         for j in range(1, nsamp - 1):
             th = j / (n_sub + 1.0)
             if seated:
                 for m in range(NY):
                     ytmp[m] = y[m]
+            elif pair != PIVOT_NONE:
+                _pivot_dense(y, K, sc.wsub[j - 1], h, anc, ytmp)
             else:
                 dense_at(y, K, sc.wsub[j - 1], h, ytmp)
             _sample(j, t + th * h, ytmp, cs, sig, feat, P, S, frc, con, sc)
@@ -931,6 +1064,8 @@ def advance(y, t, t_end, h, con, P, S, frc, tab, ctl, rec, br, sc):
                 br.mask[k] = mask[k]
                 br.G[0, k] = G[jc, k]
                 br.G[1, k] = G[jc + 1, k]
+            for m in range(AN_WIDTH):
+                br.anc[m] = anc[m]
             br.tsub[BR_TA] = t + h * jc / (n_sub + 1.0)
             br.tsub[BR_TB] = tn if jc + 1 == nsamp - 1 else t + h * (jc + 1.0) / (n_sub + 1.0)
             br.tsub[BR_T0] = t
@@ -971,7 +1106,7 @@ def advance(y, t, t_end, h, con, P, S, frc, tab, ctl, rec, br, sc):
             # the save times within the step, on its dense output
             ts = pos[REC_LAST] + rec.save_dt
             while ts < tn:
-                dense_eval(y, K, Pd, h, (ts - t) / h, ytmp)
+                step_state(y, K, Pd, h, (ts - t) / h, anc, ytmp)
                 record_row(buf, pos, ts, ytmp, cs, sig, feat)
                 ts = pos[REC_LAST] + rec.save_dt
         for m in range(NY):
