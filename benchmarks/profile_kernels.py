@@ -7,7 +7,7 @@ perf's map of this process (``/tmp/perf-PID.map``), ``perf record`` samples
 repeated runs of one case, and the table gives each function's share of
 the samples (its own time: the functions Numba inlined are part of their
 caller), then the shares of the maths library, of Python and of the rest.
-Usage: python benchmarks/profile_kernels.py [--case slide|no-slide|housner] [--impact LAW]
+Usage: python benchmarks/profile_kernels.py [--case slide|no-slide|housner|record] [--impact LAW]
     [--amplitude A] [--frequency F] [--runs N] [--top N]
 (``--case no-slide --impact housner --amplitude 5.9 --frequency 1.5``: the
 small rocking of the study's rest runs, some 700 impacts in 10 s.)
@@ -75,7 +75,7 @@ def _write_perf_map(functions) -> Path:
 
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("--case", choices=("slide", "no-slide", "housner"), default="slide")
+    ap.add_argument("--case", choices=("slide", "no-slide", "housner", "record"), default="slide")
     ap.add_argument("--impact", default=None, help="the model's impact law (default: the preset's)")
     ap.add_argument("--amplitude", type=float, default=11.0, help="m/s^2")
     ap.add_argument("--frequency", type=float, default=1.2, help="Hz")
@@ -93,11 +93,17 @@ def main():
         "slide": ("nozaki2009", {"slide": True}),
         "no-slide": ("nozaki2009", {"slide": False}),
         "housner": ("housner-block", {}),
+        "record": ("housner-block", {}),
     }[args.case]
     if args.impact is not None:
         options["impact"] = args.impact
     model = rs.preset(name, **options)
     exc = rs.Sine(args.amplitude, args.frequency)
+    duration = 10.0
+    if args.case == "record":
+        # single_run.py's record case: 40 s under the soft synthetic record scaled to 0.6 g
+        exc = rs.Record.read(Path(__file__).resolve().parents[1] / "examples/records/synthetic-soft.AT2").scaled(pga=0.6 * 9.81)
+        duration = 40.0
     t0 = time.perf_counter()
     rs.simulate(model, exc, 0.5, save_dt=-1)
     print(f"compiled in {time.perf_counter() - t0:.0f} s", file=sys.stderr)
@@ -111,7 +117,7 @@ def main():
     time.sleep(1.0)  # perf attaches
     t0 = time.perf_counter()
     for _ in range(args.runs):
-        rs.simulate(model, exc, 10.0, save_dt=-1)
+        rs.simulate(model, exc, duration, save_dt=-1)
     wall = time.perf_counter() - t0
     perf.send_signal(signal.SIGINT)
     perf.wait(timeout=60)

@@ -225,9 +225,10 @@ def test_coordinate_errors_are_the_derivatives_of_the_state():
         pv.anchor(pair, k, run.S[k, feat[k]], y, run.P, anc)
         th, om, d = y[2], y[NQ + 2] + 0.3, 1e-6
         for e_th, e_om in ((1.0, 0.0), (0.0, 1.0)):
-            hi, lo, err = y.copy(), y.copy(), np.empty(2 * NQ)
+            hi, lo, err, err3 = y.copy(), y.copy(), np.empty(2 * NQ), np.empty(2 * NQ)
             pv.pivot_state(anc, th + d * e_th, om + d * e_om, hi)
             pv.pivot_state(anc, th - d * e_th, om - d * e_om, lo)
-            pv.coordinate_errors(anc, th, om, e_th, e_om, err)
+            pv.coordinate_errors(anc, th, om, e_th, e_om, 2.0 * e_th, 2.0 * e_om, err, err3)
             np.testing.assert_allclose(err, (hi - lo)[: 2 * NQ] / (2 * d), rtol=0, atol=1e-8)
+            np.testing.assert_allclose(err3, 2.0 * err, rtol=0, atol=1e-15)
     assert seen == {pv.POINT_ON_LINE, pv.LINE_ON_ARC}

@@ -157,27 +157,40 @@ def pivot_state(anc, th, om, y):
 
 
 @njit(cache=True, _nrt=False)
-def coordinate_errors(anc, th, om, e_th, e_om, out):
-    """The errors of the positions and rates (into ``out``, ``2 NQ``) that errors ``e_th``, ``e_om`` of the
-    tilt and its rate make at ``(th, om)``: the coordinates are functions of the tilt, ``q = q(theta)``,
-    so ``dq = Jq dtheta`` and ``dq' = Jq dtheta' + Jq' theta' dtheta`` (the other site's are zero)."""
+def coordinate_errors(anc, th, om, e_th, e_om, e3_th, e3_om, em, em3):
+    """The errors of the positions and rates (into ``em`` and ``em3``, ``2 NQ`` each) that the two
+    estimates ``(e_th, e_om)``, ``(e3_th, e3_om)`` of the tilt's and its rate's error make at
+    ``(th, om)``: the coordinates are functions of the tilt, ``q = q(theta)``, so ``dq = Jq dtheta``
+    and ``dq' = Jq dtheta' + Jq' theta' dtheta`` (the other site's are zero)."""
     c, sn, wx, wy, Awx, Awy = _arm(anc, th)
-    for m in range(2 * NQ):
-        out[m] = 0.0
-    out[0] = Awy * e_th
-    out[1] = -Awx * e_th
-    out[2] = e_th
-    out[NQ + 2] = e_om
+    # the columns Jq and Jq' theta' (body and pivot site), then each estimate through them
+    j0, j1 = Awy, -Awx
     if anc[AN_KIND] == POINT_ON_LINE:
-        out[NQ] = Awy * e_om + Awx * om * e_th
-        out[NQ + 1] = -Awx * e_om + Awy * om * e_th
+        d0, d1 = Awx * om, Awy * om
+        R = 0.0
     else:
         R = anc[AN_R]
         Atx, Aty = turn(c, sn, anc[AN_TX], anc[AN_TY])
-        i0 = s_index(int(anc[AN_SITE]))
-        out[NQ] = Awy * e_om + (Awx - R * Aty) * om * e_th
-        out[NQ + 1] = -Awx * e_om + (Awy + R * Atx) * om * e_th
-        out[i0] = -R * e_th
-        out[i0 + 1] = e_th
-        out[NQ + i0] = -R * e_om
-        out[NQ + i0 + 1] = e_om
+        d0, d1 = (Awx - R * Aty) * om, (Awy + R * Atx) * om
+    i0 = s_index(int(anc[AN_SITE]))
+    line = anc[AN_KIND] == LINE_ON_ARC
+    _errors_of(em, e_th, e_om, j0, j1, d0, d1, R, i0, line)
+    _errors_of(em3, e3_th, e3_om, j0, j1, d0, d1, R, i0, line)
+
+
+@njit(cache=True, inline="always", _nrt=False)
+def _errors_of(out, a, b, j0, j1, d0, d1, R, i0, line):
+    """One estimate ``(a, b)`` of the tilt's and its rate's error through the columns of :func:`coordinate_errors`."""
+    for m in range(2 * NQ):
+        out[m] = 0.0
+    out[0] = j0 * a
+    out[1] = j1 * a
+    out[2] = a
+    out[NQ] = j0 * b + d0 * a
+    out[NQ + 1] = j1 * b + d1 * a
+    out[NQ + 2] = b
+    if line:
+        out[i0] = -R * a
+        out[i0 + 1] = a
+        out[NQ + i0] = -R * b
+        out[NQ + i0 + 1] = b

@@ -770,8 +770,7 @@ def pivot_error_norm(K, e, e3, n_step, y, ynew, h, atol, rtol, anc, em, em3):
         e_om += e[i] * K[i, NQ + 2]
         e3_th += e3[i] * K[i, 2]
         e3_om += e3[i] * K[i, NQ + 2]
-    coordinate_errors(anc, ynew[2], ynew[NQ + 2], e_th, e_om, em)
-    coordinate_errors(anc, ynew[2], ynew[NQ + 2], e3_th, e3_om, em3)
+    coordinate_errors(anc, ynew[2], ynew[NQ + 2], e_th, e_om, e3_th, e3_om, em, em3)
     return _scaled_norm(em, em3, y, ynew, h, atol, rtol)
 
 
