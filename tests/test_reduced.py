@@ -15,8 +15,8 @@ from rockslide.contact.geometry import n_params
 from rockslide.contact.jacobians import constraint_terms, n_rows, rolling_terms
 from rockslide.dynamics.augmented import contact_moment
 from rockslide.dynamics.rates import accelerations, accelerations_full
-from rockslide.dynamics.reduced import new_work
-from rockslide.dynamics.state import NQ, NSITE, NY, OPEN, s_index
+from rockslide.dynamics.reduced import lever_x, new_work
+from rockslide.dynamics.state import NQ, NSITE, NY, OPEN, P_G, P_M, s_index
 from rockslide.excitation import exc_eval
 from rockslide.integrate import kernel as kn
 from rockslide.integrate.hybrid import _Run
@@ -121,7 +121,7 @@ def test_pivot_closed_forms_equal_the_general_elimination_to_the_bit(pair):
     0 or 1: on every visited state of a Housner block (corners on flat ground) and of the
     paper's body (its face on rounded supports) they give the rates, forces, lever and slip
     velocity of the general elimination (``solve_rates``) to the bit."""
-    from rockslide.dynamics.reduced import lever_x, pivot_rates, solve_rates, tangential_velocity
+    from rockslide.dynamics.reduced import pivot_rates, solve_rates, tangential_velocity
 
     used = slipping = 0
     rocking = {
@@ -169,6 +169,10 @@ def _pivot_states():
                 yield run, t, y, cs, sig, feat, aX, aY, pair
 
 
+def model_weight(run):
+    return run.P[P_M] * run.P[P_G]
+
+
 def test_one_degree_of_freedom_equation_equals_the_elimination_on_the_constraints():
     """Rocking on a sticking corner on flat ground or face on a rounded support, the tilt's
     equation of :mod:`rockslide.dynamics.pivot` (the augmented system projected on the one motion
@@ -199,12 +203,17 @@ def test_one_degree_of_freedom_equation_equals_the_elimination_on_the_constraint
         B = np.empty(3)
         rolling_terms(site, on[:3], on[i0 : i0 + 2], on[NQ : NQ + 3], on[NQ + i0 : NQ + i0 + 2], B)
         assert abs(B @ on[NQ : NQ + 3]) < 1e-12
-        # theta'' of the tilt's equation and of the elimination, and the rates of X, Y
+        # theta'' of the tilt's equation and of the elimination, the rates of X, Y, the contact
+        # force and the contact point's offset from G
         thdd, Xd, Yd = pv.tilt_rates(anc, on[2], on[NQ + 2], aX, aY)
-        yd, lam = np.empty(NY), np.empty((NSITE, 2))
-        accelerations(cs, sig, feat, on, aX, aY, P, S, yd, lam, new_work())
+        yd, lam, wk = np.empty(NY), np.empty((NSITE, 2)), new_work()
+        accelerations(cs, sig, feat, on, aX, aY, P, S, yd, lam, wk)
         assert abs(thdd - yd[NQ + 2]) <= 1e-12 * (1.0 + abs(yd[NQ + 2])), (t, thdd, yd[NQ + 2])
         assert (Xd, Yd) == (on[NQ], on[NQ + 1])
+        thdd2, Xd2, Yd2, lam_n, lam_t, lever = pv.pivot_forces(anc, on[2], on[NQ + 2], aX, aY)
+        assert (thdd2, Xd2, Yd2) == (thdd, Xd, Yd)
+        np.testing.assert_allclose([lam_n, lam_t], lam[k], rtol=0, atol=1e-9 * model_weight(run))
+        assert abs(lever - lever_x(wk, k)) < 1e-12
         checked[pair] += 1
     assert min(checked.values()) > 100, checked
 

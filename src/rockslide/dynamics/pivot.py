@@ -47,10 +47,10 @@ PIVOT_NONE, POINT_ON_LINE, LINE_ON_ARC = 0, 1, 2
 # anchor slots: the pair, the site, the body profile (x, y and, for a line, its
 # tangent), the base point that stays (point on line: the pivot; line on arc: the
 # arc's centre, then its radius), theta and s1, s2 at the anchor, M / (I + M |u|^2) of
-# a point (its pivot arm is fixed) and M, I, g
+# a point (its pivot arm is fixed), M, I, g and the normal of a base line
 (AN_KIND, AN_SITE, AN_UX, AN_UY, AN_TX, AN_TY, AN_PX, AN_PY, AN_R, AN_TH0, AN_S10, AN_S20, AN_MI, AN_M, AN_I,
- AN_G) = range(16)  # fmt: skip
-AN_WIDTH = 16
+ AN_G, AN_NX, AN_NY) = range(18)  # fmt: skip
+AN_WIDTH = 18
 
 
 @njit(cache=True, _nrt=False)
@@ -89,6 +89,9 @@ def anchor(kind, k, site, y, P, anc):
         anc[AN_PY] = y[1] + Auy
         anc[AN_MI] = P[P_M] / (P[P_I] + P[P_M] * (site[1] * site[1] + site[2] * site[2]))
         anc[AN_TX] = anc[AN_TY] = anc[AN_R] = 0.0
+        # (a base line's normal is its tangent turned by +90 degrees)
+        anc[AN_NX] = -site[11]
+        anc[AN_NY] = site[10]
     else:
         anc[AN_TX] = site[3]
         anc[AN_TY] = site[4]
@@ -96,6 +99,7 @@ def anchor(kind, k, site, y, P, anc):
         anc[AN_PY] = site[9]
         anc[AN_R] = site[10]
         anc[AN_MI] = 0.0
+        anc[AN_NX] = anc[AN_NY] = 0.0
 
 
 @njit(cache=True, inline="always", _nrt=False)
@@ -115,17 +119,61 @@ def _arm(anc, th):
 
 
 @njit(cache=True, inline="always", _nrt=False)
+def _tilt_acc(anc, wx, wy, Awx, Awy, om, aX, aY):
+    """theta'' from the arm (:func:`_arm`): the tilt's equation of the module docstring."""
+    drive = (anc[AN_G] + aY) * Awx - aX * Awy
+    if anc[AN_KIND] == POINT_ON_LINE:
+        return anc[AN_MI] * drive
+    M = anc[AN_M]
+    wt = wx * anc[AN_TX] + wy * anc[AN_TY]
+    return M * (drive + anc[AN_R] * wt * (om * om)) / (anc[AN_I] + M * (wx * wx + wy * wy))
+
+
+@njit(cache=True, inline="always", _nrt=False)
 def tilt_rates(anc, th, om, aX, aY):
     """``(theta'', X', Y')`` at the tilt ``th`` and its rate ``om`` under the base acceleration ``(aX, aY)``."""
     c, sn, wx, wy, Awx, Awy = _arm(anc, th)
+    return _tilt_acc(anc, wx, wy, Awx, Awy, om, aX, aY), Awy * om, -Awx * om
+
+
+@njit(cache=True, _nrt=False)
+def made_from(anc, y, tmp):
+    """Whether the anchor ``anc`` makes the positions and rates of ``y`` from its tilt, to the bit
+    (``tmp``: scratch): ``y`` is a state of the anchor's steps (where a run paused), not a new one."""
+    for m in range(y.shape[0]):
+        tmp[m] = y[m]
+    pivot_state(anc, y[2], y[NQ + 2], tmp)
+    for m in range(2 * NQ):
+        if tmp[m] != y[m]:
+            return False
+    return True
+
+
+@njit(cache=True, _nrt=False)
+def pivot_forces(anc, th, om, aX, aY):
+    """``(theta'', X', Y', lam_n, lam_t, lever)`` at the tilt ``th`` and its rate ``om``: :func:`tilt_rates`,
+    the contact force along the base normal ``n`` and the common tangent ``t`` (``n`` turned by -90
+    degrees), from ``M (X'' + a_X, Y'' + g + a_Y)``, and the contact point's offset from G along X."""
+    c, sn, wx, wy, Awx, Awy = _arm(anc, th)
     M = anc[AN_M]
-    drive = (anc[AN_G] + aY) * Awx - aX * Awy
+    om2 = om * om
+    thdd = _tilt_acc(anc, wx, wy, Awx, Awy, om, aX, aY)
     if anc[AN_KIND] == POINT_ON_LINE:
-        thdd = anc[AN_MI] * drive
+        Xdd = Awy * thdd + Awx * om2
+        Ydd = -Awx * thdd + Awy * om2
+        nx = anc[AN_NX]
+        ny = anc[AN_NY]
     else:
-        wt = wx * anc[AN_TX] + wy * anc[AN_TY]
-        thdd = M * (drive + anc[AN_R] * wt * om * om) / (anc[AN_I] + M * (wx * wx + wy * wy))
-    return thdd, Awy * om, -Awx * om
+        R = anc[AN_R]
+        Atx, Aty = turn(c, sn, anc[AN_TX], anc[AN_TY])
+        Xdd = Awy * thdd + (Awx - R * Aty) * om2
+        Ydd = -Awx * thdd + (Awy + R * Atx) * om2
+        nx = -Aty
+        ny = Atx
+    fx = M * (Xdd + aX)
+    fy = M * (Ydd + anc[AN_G] + aY)
+    # (the contact point is A w from G)
+    return thdd, Awy * om, -Awx * om, fx * nx + fy * ny, fx * ny - fy * nx, Awx
 
 
 @njit(cache=True, _nrt=False)

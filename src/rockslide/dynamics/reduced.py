@@ -266,6 +266,12 @@ def lever_x(wk, k):
     return wk.J[k, 1, J_Q + 2]
 
 
+@njit(cache=True, inline="always", _nrt=False)
+def keep_lever(wk, k, x):
+    """Keep ``x`` as closed site k's lever (:func:`lever_x`), as a solve does."""
+    wk.J[k, 1, J_Q + 2] = x
+
+
 # a call, not inlined: the rocking states take pivot_rates, and inlining this too into the
 # rates would cost a first compilation some 3 s for no measurable speed
 @njit(cache=True, _nrt=False)

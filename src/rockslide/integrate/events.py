@@ -382,13 +382,21 @@ def event_values(cs, sig, feat, y, aX, aY, P, S, enabled, touch_arm, g, ydot, la
     closed site and the largest excess of a sticking site's friction over
     its static limit (N); each <= 0 when the state is admissible.
     """
+    accelerations(cs, sig, feat, y, aX, aY, P, S, ydot, lam, wk)
+    return events_of(cs, sig, feat, y, aX, aY, P, S, enabled, touch_arm, g, lam, wk)
+
+
+@njit(cache=True, _nrt=False)
+def events_of(cs, sig, feat, y, aX, aY, P, S, enabled, touch_arm, g, lam, wk):
+    """:func:`event_values` from the state's contact forces ``lam`` and what ``wk`` keeps of the solve
+    that made them (the pivot's lever, :func:`~rockslide.dynamics.reduced.lever_x`, and a sliding
+    site's rolling row); returns the invariants."""
     for k in range(NEV):
         g[k] = INACTIVE
     pen = -math.inf
     pull = -math.inf
     cone = -math.inf
     mode, pivot = mode_of(cs)
-    accelerations(cs, sig, feat, y, aX, aY, P, S, ydot, lam, wk)
     if mode == SEATED:
         seat = wk.seat
         # the seated body does not move: its pose terms are made once for the pose (and

@@ -21,6 +21,7 @@ import numpy as np
 
 from ..contact.geometry import body_point, closest_contact
 from ..contact.impact_kernels import V_PLASTIC
+from ..dynamics.pivot import AN_WIDTH
 from ..dynamics.state import (
     FLIGHT,
     IDI,
@@ -203,6 +204,8 @@ class _Run:
         self.bilateral_pulled = False
         #: per site: arm its gap event at once when a state starts with it touching
         self.touch_arm = _ALL_SITES.copy()
+        #: the reference loop's pivot anchor (kept from one call of advance to the next, as the compiled loop keeps its own)
+        self.anchor = np.zeros(AN_WIDTH)
         self.events: list[Event] = []
         #: the compiled loop's event rows (columns ``loop.LG_*``), in the order logged
         self.log_rows: list[np.ndarray] = []
@@ -380,7 +383,9 @@ class _Run:
     def _compiled_bundles(self, y, st: ContactState):
         """The compiled loop's bundles for a start at ``(y, st)``."""
         self.settings = _settings(self)
-        self.con = kn.Contact(st.cs.copy(), st.sig.copy(), st.feat.copy(), self.enabled, _NO_EVENTS.copy(), self.touch_arm)
+        self.con = kn.Contact(
+            st.cs.copy(), st.sig.copy(), st.feat.copy(), self.enabled, _NO_EVENTS.copy(), self.touch_arm, np.zeros(AN_WIDTH)
+        )  # fmt: skip
         self.lg = lp.Log(np.empty((LOG_ROWS, lp.LG_WIDTH)), np.zeros(1))  # (each row is written whole by _log)
         lps = np.zeros(lp.N_LP)
         lps[lp.LP_LAST_SWITCH] = -1.0
@@ -456,7 +461,7 @@ class _Run:
     # --- the reference loop --------------------------------------------------------
     def _contact(self, st: ContactState, armed):
         """The reference loop's bundle of the contact state ``st`` (its arrays, not copies)."""
-        return kn.Contact(st.cs, st.sig, st.feat, self.enabled, armed, self.touch_arm)
+        return kn.Contact(st.cs, st.sig, st.feat, self.enabled, armed, self.touch_arm, self.anchor)
 
     def _advance_args(self, y, t, h, con, br, sc):
         return y, t, self.duration, h, con, self.P, self.S, self.frc, self.tab, self.ctl, self.rec_step, br, sc

@@ -24,16 +24,19 @@ from ..contact.jacobians import J_C, J_Q, J_S, constraint_rows, n_rows
 from ..dynamics.pivot import (
     AN_KIND,
     AN_M,
+    AN_SITE,
     AN_WIDTH,
     PIVOT_NONE,
     anchor,
     coordinate_errors,
+    made_from,
+    pivot_forces,
     pivot_kind,
     pivot_state,
     tilt_rates,
 )  # fmt: skip
 from ..dynamics.rates import accelerations
-from ..dynamics.reduced import new_work
+from ..dynamics.reduced import keep_lever, new_work
 from ..dynamics.state import (
     ERR_DIM,
     IDF,
@@ -66,6 +69,7 @@ from .events import (
     brent_propose,
     brent_result,
     event_values,
+    events_of,
     first_crossing_into,
     first_event,
     open_site_event,
@@ -163,7 +167,9 @@ class Forcing(NamedTuple):
 
 
 class Contact(NamedTuple):
-    """A contact state ``(cs, sig, feat)`` and its event switches."""
+    """A contact state ``(cs, sig, feat)``, its event switches and, while the body rocks on a
+    sticking pivot, its anchor ``anc`` (:mod:`rockslide.dynamics.pivot`; kept with the state, so
+    that a run that pauses goes on from it: ``anc[AN_KIND]`` ``PIVOT_NONE`` where there is none)."""
 
     cs: np.ndarray
     sig: np.ndarray
@@ -171,6 +177,7 @@ class Contact(NamedTuple):
     enabled: np.ndarray
     armed: np.ndarray
     touch_arm: np.ndarray
+    anc: np.ndarray
 
 
 class Recorder(NamedTuple):
@@ -210,8 +217,7 @@ class Scratch(NamedTuple):
     sign test's; ``em``, ``em3``: the error estimates; ``roots``: the
     located events; ``bst``: Brent's state; ``wk``: the rates' work arrays;
     ``wsub``: the dense-output weights of the interior samples (row j - 1 at
-    ``theta = j / (n_sub + 1)``, from :func:`dense_weights`); ``anc``: the
-    anchor of a state rocking on a sticking pivot (see :func:`_pivot_stages`).
+    ``theta = j / (n_sub + 1)``, from :func:`dense_weights`).
     """
 
     K: np.ndarray
@@ -236,7 +242,6 @@ class Scratch(NamedTuple):
     bst: np.ndarray
     wk: tuple
     wsub: np.ndarray
-    anc: np.ndarray
 
 
 @njit(cache=True, inline="always")
@@ -252,7 +257,7 @@ def new_scratch(tab, n_sub):
         empty((n_stages, NY), F8), empty(NY, F8), empty(NY, F8), empty(NY, F8), empty(NY, F8), empty(NY, F8),
         empty((NSITE, 2), F8), empty(NEV, F8), empty(NEV, F8), empty((nsamp, NEV), F8), empty(nsamp, F8),
         empty(nsamp, F8), empty((nsamp, 3), F8), empty(3, F8), zeros(NEV, B1), zeros(NEV, B1), empty(NERR, F8),
-        empty(NERR, F8), empty(NEV, F8), empty(8, F8), new_work(), wsub, empty(AN_WIDTH, F8),
+        empty(NERR, F8), empty(NEV, F8), empty(8, F8), new_work(), wsub,
     )  # fmt: skip
 
 
@@ -839,12 +844,34 @@ def restart_step(h_first, h_event, cs_before, cs_after, y_event, y):
 
 
 @njit(cache=True, inline="always", _nrt=False)
+def _events_at(ts, ys, cs, sig, feat, P, S, frc, con, sc):
+    """:func:`~rockslide.integrate.events.event_values` at ``(ts, ys)`` into ``sc.g`` (rates in ``sc.yd``,
+    forces in ``sc.lam``); returns the invariants.  Rocking on a sticking pivot (``con.anc``) the rates
+    and the force are those of :mod:`rockslide.dynamics.pivot`, and of the rates only the parts a
+    pivot step reads (the tilt's, the work's)."""
+    aX, aY = exc_eval(ts, frc.kind, frc.par, frc.tab)
+    anc = con.anc
+    if anc[AN_KIND] == PIVOT_NONE:
+        return event_values(cs, sig, feat, ys, aX, aY, P, S, con.enabled, con.touch_arm, sc.g, sc.yd, sc.lam, sc.wk)
+    thdd, Xd, Yd, lam_n, lam_t, lever = pivot_forces(anc, ys[2], ys[NQ + 2], aX, aY)
+    k = int(anc[AN_SITE])
+    lam = sc.lam
+    lam[0, 0] = lam[0, 1] = lam[1, 0] = lam[1, 1] = 0.0
+    lam[k, 0] = lam_n
+    lam[k, 1] = lam_t
+    keep_lever(sc.wk, k, lever)
+    sc.yd[2] = ys[NQ + 2]
+    sc.yd[NQ + 2] = thdd
+    sc.yd[IW] = -anc[AN_M] * (aX * Xd + aY * Yd)
+    return events_of(cs, sig, feat, ys, aX, aY, P, S, con.enabled, con.touch_arm, sc.g, lam, sc.wk)
+
+
+@njit(cache=True, inline="always", _nrt=False)
 def _sample(j, ts, ys, cs, sig, feat, P, S, frc, con, sc):
     """Event sample ``j`` of a step, at ``(ts, ys)``: the event values in ``sc.G[j]``, ``|theta|``,
     ``theta'`` and the invariants in ``sc.ths``, ``sc.oms``, ``sc.inv``; the rates there in ``sc.yd``."""
-    aX, aY = exc_eval(ts, frc.kind, frc.par, frc.tab)
     g = sc.g
-    pen, pull, cone = event_values(cs, sig, feat, ys, aX, aY, P, S, con.enabled, con.touch_arm, g, sc.yd, sc.lam, sc.wk)
+    pen, pull, cone = _events_at(ts, ys, cs, sig, feat, P, S, frc, con, sc)
     sc.ths[j] = abs(ys[2])
     sc.oms[j] = ys[NQ + 2]
     sc.inv[j, 0] = pen
@@ -883,7 +910,6 @@ def advance(y, t, t_end, h, con, P, S, frc, tab, ctl, rec, br, sc):
     cs, sig, feat, enabled, armed = con.cs, con.sig, con.feat, con.enabled, con.armed
     buf, stats, pos = rec.buf, rec.stats, rec.pos
     breaks, i_break = frc.breaks, frc.i_break
-    ekind, epar, etab = frc.kind, frc.par, frc.tab
     n_sub = ctl.n_sub
     expo = 1.0 / (ctl.error_order + 1.0)
     ns = b.shape[0]
@@ -891,10 +917,26 @@ def advance(y, t, t_end, h, con, P, S, frc, tab, ctl, rec, br, sc):
     G, ths, oms, inv, bst, wk = sc.G, sc.ths, sc.oms, sc.inv, sc.bst, sc.wk
     arm_scratch, mask, g_start, inv_start, k0, em, em3 = sc.arm, sc.mask, sc.g_start, sc.inv_start, sc.k0, sc.em, sc.em3
     nsamp = n_sub + 2
-    # the energy balance and the event values at the start (the state after a switch)
+    # rocking on a sticking pivot of the usual pairs: one degree of freedom (dynamics.pivot),
+    # anchored at the state's start (on its constraints: every step's state is made from it);
+    # a run that paused goes on from its anchor, so that a pause changes nothing
+    pair = pivot_kind(cs, feat, S)
+    anc = con.anc
+    if pair != PIVOT_NONE:
+        kp = mode_of(cs)[1]
+        if not (anc[AN_KIND] == pair and anc[AN_SITE] == kp and made_from(anc, y, ytmp)):
+            anchor(pair, kp, S[kp, feat[kp]], y, P, anc)
+    anc[AN_KIND] = pair
+    # the energy balance and the event values at the start (the state after a switch), by the
+    # general solve, as the switch that chose this state judged it (an event it found not yet
+    # due is armed again); a pivot's steps take the rates of its own equation from the start
     energy_check(y, P, stats)
-    aX, aY = exc_eval(t, ekind, epar, etab)
+    aX, aY = exc_eval(t, frc.kind, frc.par, frc.tab)
     pen, pull, cone = event_values(cs, sig, feat, y, aX, aY, P, S, enabled, con.touch_arm, g, yd, lam, wk)
+    if pair != PIVOT_NONE:
+        thdd, Xd, Yd = tilt_rates(anc, y[2], y[NQ + 2], aX, aY)
+        yd[NQ + 2] = thdd
+        yd[IW] = -anc[AN_M] * (aX * Xd + aY * Yd)
     # a bilateral pivot pulling from the state's first instant: its lam_n event never
     # crosses, so the start is noted here
     if math.isnan(stats[ST_T_PULLED]):
@@ -921,14 +963,6 @@ def advance(y, t, t_end, h, con, P, S, frc, tab, ctl, rec, br, sc):
         for i in range(ns):
             for m in range(NY):
                 K[i, m] = 0.0
-    # rocking on a sticking pivot of the usual pairs: one degree of freedom (dynamics.pivot),
-    # anchored at the state's start (on its constraints: every step's state is made from it)
-    pair = pivot_kind(cs, feat, S)
-    anc = sc.anc
-    anc[AN_KIND] = pair
-    if pair != PIVOT_NONE:
-        kp = mode_of(cs)[1]
-        anchor(pair, kp, S[kp, feat[kp]], y, P, anc)
     if h < 0.0:
         # the first step after a switch.  Rocking on a pivot: after an impact the
         # released site comes down again within about 2 |theta'| / |theta''|; a
