@@ -382,8 +382,7 @@ def event_values(cs, sig, feat, y, aX, aY, P, S, enabled, touch_arm, g, ydot, la
     closed site and the largest excess of a sticking site's friction over
     its static limit (N); each <= 0 when the state is admissible.
     """
-    accelerations(cs, sig, feat, y, aX, aY, P, S, ydot, lam, wk)
-    return events_of(cs, sig, feat, y, aX, aY, P, S, enabled, touch_arm, g, lam, wk)
+    return _events_from(cs, sig, feat, y, aX, aY, P, S, enabled, touch_arm, g, lam, wk, ydot)
 
 
 @njit(cache=True, _nrt=False)
@@ -391,12 +390,23 @@ def events_of(cs, sig, feat, y, aX, aY, P, S, enabled, touch_arm, g, lam, wk):
     """:func:`event_values` from the state's contact forces ``lam`` and what ``wk`` keeps of the solve
     that made them (the pivot's lever, :func:`~rockslide.dynamics.reduced.lever_x`, and a sliding
     site's rolling row); returns the invariants."""
+    return _events_from(cs, sig, feat, y, aX, aY, P, S, enabled, touch_arm, g, lam, wk, None)
+
+
+# (inlined in both: event_values, at every sample of every step, makes no second call, and solves
+# where it always did: a call of the solve before the first lines here made its seated steps a
+# fifth slower)
+@njit(cache=True, inline="always", _nrt=False)
+def _events_from(cs, sig, feat, y, aX, aY, P, S, enabled, touch_arm, g, lam, wk, ydot):
+    """The body of :func:`event_values` (``ydot``: its rates, solved here) and of :func:`events_of` (``None``)."""
     for k in range(NEV):
         g[k] = INACTIVE
     pen = -math.inf
     pull = -math.inf
     cone = -math.inf
     mode, pivot = mode_of(cs)
+    if ydot is not None:
+        accelerations(cs, sig, feat, y, aX, aY, P, S, ydot, lam, wk)
     if mode == SEATED:
         seat = wk.seat
         # the seated body does not move: its pose terms are made once for the pose (and
