@@ -16,7 +16,7 @@ from rockslide.contact.jacobians import constraint_terms, n_rows, rolling_terms
 from rockslide.dynamics.augmented import contact_moment
 from rockslide.dynamics.rates import accelerations, accelerations_full
 from rockslide.dynamics.reduced import lever_x, new_work
-from rockslide.dynamics.state import NQ, NSITE, NY, OPEN, P_G, P_M, s_index
+from rockslide.dynamics.state import IW, NQ, NSITE, NY, OPEN, P_G, P_M, s_index
 from rockslide.excitation import exc_eval
 from rockslide.integrate import kernel as kn
 from rockslide.integrate.hybrid import _Run
@@ -205,13 +205,13 @@ def test_one_degree_of_freedom_equation_equals_the_elimination_on_the_constraint
         assert abs(B @ on[NQ : NQ + 3]) < 1e-12
         # theta'' of the tilt's equation and of the elimination, the rates of X, Y, the contact
         # force and the contact point's offset from G
-        thdd, Xd, Yd = pv.tilt_rates(anc, on[2], on[NQ + 2], aX, aY)
+        thdd, w_rate = pv.tilt_rates(anc, on[2], on[NQ + 2], aX, aY)
         yd, lam, wk = np.empty(NY), np.empty((NSITE, 2)), new_work()
         accelerations(cs, sig, feat, on, aX, aY, P, S, yd, lam, wk)
         assert abs(thdd - yd[NQ + 2]) <= 1e-12 * (1.0 + abs(yd[NQ + 2])), (t, thdd, yd[NQ + 2])
-        assert (Xd, Yd) == (on[NQ], on[NQ + 1])
-        thdd2, Xd2, Yd2, lam_n, lam_t, lever = pv.pivot_forces(anc, on[2], on[NQ + 2], aX, aY)
-        assert (thdd2, Xd2, Yd2) == (thdd, Xd, Yd)
+        assert abs(w_rate - yd[IW]) <= 1e-12 * (1.0 + abs(yd[IW]))
+        thdd2, w_rate2, lam_n, lam_t, lever = pv.pivot_forces(anc, on[2], on[NQ + 2], aX, aY)
+        assert (thdd2, w_rate2) == (thdd, w_rate)
         np.testing.assert_allclose([lam_n, lam_t], lam[k], rtol=0, atol=1e-9 * model_weight(run))
         assert abs(lever - lever_x(wk, k)) < 1e-12
         checked[pair] += 1

@@ -131,9 +131,16 @@ def _tilt_acc(anc, wx, wy, Awx, Awy, om, aX, aY):
 
 @njit(cache=True, inline="always", _nrt=False)
 def tilt_rates(anc, th, om, aX, aY):
-    """``(theta'', X', Y')`` at the tilt ``th`` and its rate ``om`` under the base acceleration ``(aX, aY)``."""
+    """``(theta'', W')`` at the tilt ``th`` and its rate ``om`` under the base acceleration ``(aX, aY)``:
+    the tilt's acceleration and the power of the d'Alembert force (the rate of the work ``W``)."""
     c, sn, wx, wy, Awx, Awy = _arm(anc, th)
-    return _tilt_acc(anc, wx, wy, Awx, Awy, om, aX, aY), Awy * om, -Awx * om
+    return _tilt_acc(anc, wx, wy, Awx, Awy, om, aX, aY), _power(anc, Awx, Awy, om, aX, aY)
+
+
+@njit(cache=True, inline="always", _nrt=False)
+def _power(anc, Awx, Awy, om, aX, aY):
+    """The power of the d'Alembert force ``-M a`` on G, whose velocity is ``(X', Y') = theta' ((A w)_y, -(A w)_x)``."""
+    return -anc[AN_M] * (aX * (Awy * om) + aY * (-Awx * om))
 
 
 @njit(cache=True, _nrt=False)
@@ -151,7 +158,7 @@ def made_from(anc, y, tmp):
 
 @njit(cache=True, _nrt=False)
 def pivot_forces(anc, th, om, aX, aY):
-    """``(theta'', X', Y', lam_n, lam_t, lever)`` at the tilt ``th`` and its rate ``om``: :func:`tilt_rates`,
+    """``(theta'', W', lam_n, lam_t, lever)`` at the tilt ``th`` and its rate ``om``: :func:`tilt_rates`,
     the contact force along the base normal ``n`` and the common tangent ``t`` (``n`` turned by -90
     degrees), from ``M (X'' + a_X, Y'' + g + a_Y)``, and the contact point's offset from G along X."""
     c, sn, wx, wy, Awx, Awy = _arm(anc, th)
@@ -173,7 +180,7 @@ def pivot_forces(anc, th, om, aX, aY):
     fx = M * (Xdd + aX)
     fy = M * (Ydd + anc[AN_G] + aY)
     # (the contact point is A w from G)
-    return thdd, Awy * om, -Awx * om, fx * nx + fy * ny, fx * ny - fy * nx, Awx
+    return thdd, _power(anc, Awx, Awy, om, aX, aY), fx * nx + fy * ny, fx * ny - fy * nx, Awx
 
 
 @njit(cache=True, _nrt=False)

@@ -23,7 +23,6 @@ from ..contact.geometry import BODY, base_normal, closest_contact, n_params, pro
 from ..contact.jacobians import J_C, J_Q, J_S, constraint_rows, n_rows
 from ..dynamics.pivot import (
     AN_KIND,
-    AN_M,
     AN_SITE,
     AN_WIDTH,
     PIVOT_NONE,
@@ -789,7 +788,6 @@ def _pivot_stages(i0, i1, t, h, y, K, A, c, anc, frc):
     :func:`_pivot_dense`).  Each stage's ``theta'``, ``theta''`` and work rate
     go into ``K``; nothing else of its row is read.
     """
-    M = anc[AN_M]
     for i in range(i0, i1):
         th = y[2]
         om = y[NQ + 2]
@@ -799,10 +797,10 @@ def _pivot_stages(i0, i1, t, h, y, K, A, c, anc, frc):
                 th += a * K[j, 2]
                 om += a * K[j, NQ + 2]
         aX, aY = exc_eval(t + c[i] * h, frc.kind, frc.par, frc.tab)
-        thdd, Xd, Yd = tilt_rates(anc, th, om, aX, aY)
+        thdd, w_rate = tilt_rates(anc, th, om, aX, aY)
         K[i, 2] = om
         K[i, NQ + 2] = thdd
-        K[i, IW] = -M * (aX * Xd + aY * Yd)
+        K[i, IW] = w_rate
 
 
 @njit(cache=True, _nrt=False)
@@ -853,7 +851,7 @@ def _events_at(ts, ys, cs, sig, feat, P, S, frc, con, sc):
     anc = con.anc
     if anc[AN_KIND] == PIVOT_NONE:
         return event_values(cs, sig, feat, ys, aX, aY, P, S, con.enabled, con.touch_arm, sc.g, sc.yd, sc.lam, sc.wk)
-    thdd, Xd, Yd, lam_n, lam_t, lever = pivot_forces(anc, ys[2], ys[NQ + 2], aX, aY)
+    thdd, w_rate, lam_n, lam_t, lever = pivot_forces(anc, ys[2], ys[NQ + 2], aX, aY)
     k = int(anc[AN_SITE])
     lam = sc.lam
     lam[0, 0] = lam[0, 1] = lam[1, 0] = lam[1, 1] = 0.0
@@ -862,7 +860,7 @@ def _events_at(ts, ys, cs, sig, feat, P, S, frc, con, sc):
     keep_lever(sc.wk, k, lever)
     sc.yd[2] = ys[NQ + 2]
     sc.yd[NQ + 2] = thdd
-    sc.yd[IW] = -anc[AN_M] * (aX * Xd + aY * Yd)
+    sc.yd[IW] = w_rate
     return events_of(cs, sig, feat, ys, aX, aY, P, S, con.enabled, con.touch_arm, sc.g, lam, sc.wk)
 
 
@@ -934,9 +932,7 @@ def advance(y, t, t_end, h, con, P, S, frc, tab, ctl, rec, br, sc):
     aX, aY = exc_eval(t, frc.kind, frc.par, frc.tab)
     pen, pull, cone = event_values(cs, sig, feat, y, aX, aY, P, S, enabled, con.touch_arm, g, yd, lam, wk)
     if pair != PIVOT_NONE:
-        thdd, Xd, Yd = tilt_rates(anc, y[2], y[NQ + 2], aX, aY)
-        yd[NQ + 2] = thdd
-        yd[IW] = -anc[AN_M] * (aX * Xd + aY * Yd)
+        yd[NQ + 2], yd[IW] = tilt_rates(anc, y[2], y[NQ + 2], aX, aY)
     # a bilateral pivot pulling from the state's first instant: its lam_n event never
     # crosses, so the start is noted here
     if math.isnan(stats[ST_T_PULLED]):
