@@ -203,17 +203,19 @@ def test_one_degree_of_freedom_equation_equals_the_elimination_on_the_constraint
         B = np.empty(3)
         rolling_terms(site, on[:3], on[i0 : i0 + 2], on[NQ : NQ + 3], on[NQ + i0 : NQ + i0 + 2], B)
         assert abs(B @ on[NQ : NQ + 3]) < 1e-12
-        # theta'' of the tilt's equation and of the elimination, the rates of X, Y, the contact
-        # force and the contact point's offset from G
-        thdd, w_rate = pv.tilt_rates(anc, on[2], on[NQ + 2], aX, aY)
-        yd, lam, wk = np.empty(NY), np.empty((NSITE, 2)), new_work()
-        accelerations(cs, sig, feat, on, aX, aY, P, S, yd, lam, wk)
-        assert abs(thdd - yd[NQ + 2]) <= 1e-12 * (1.0 + abs(yd[NQ + 2])), (t, thdd, yd[NQ + 2])
-        assert abs(w_rate - yd[IW]) <= 1e-12 * (1.0 + abs(yd[IW]))
-        thdd2, w_rate2, lam_n, lam_t, lever = pv.pivot_forces(anc, on[2], on[NQ + 2], aX, aY)
-        assert (thdd2, w_rate2) == (thdd, w_rate)
-        np.testing.assert_allclose([lam_n, lam_t], lam[k], rtol=0, atol=1e-9 * model_weight(run))
-        assert abs(lever - lever_x(wk, k)) < 1e-12
+        # theta'' of the tilt's equation and of the elimination, the work's rate, the contact
+        # force and the contact point's offset from G: under the run's base acceleration and
+        # under one with a vertical part too
+        for bX, bY in ((aX, aY), (aX - 2.0, 1.5)):
+            thdd, w_rate = pv.tilt_rates(anc, on[2], on[NQ + 2], bX, bY)
+            yd, lam, wk = np.empty(NY), np.empty((NSITE, 2)), new_work()
+            accelerations(cs, sig, feat, on, bX, bY, P, S, yd, lam, wk)
+            assert abs(thdd - yd[NQ + 2]) <= 1e-12 * (1.0 + abs(yd[NQ + 2])), (t, thdd, yd[NQ + 2])
+            assert abs(w_rate - yd[IW]) <= 1e-12 * (1.0 + abs(yd[IW]))
+            thdd2, w_rate2, lam_n, lam_t, lever = pv.pivot_forces(anc, on[2], on[NQ + 2], bX, bY)
+            assert (thdd2, w_rate2) == (thdd, w_rate)
+            np.testing.assert_allclose([lam_n, lam_t], lam[k], rtol=0, atol=1e-9 * model_weight(run))
+            assert abs(lever - lever_x(wk, k)) < 1e-12
         checked[pair] += 1
     assert min(checked.values()) > 100, checked
 
