@@ -104,7 +104,8 @@ def anchor(kind, k, site, y, P, anc):
 
 @njit(cache=True, inline="always", _nrt=False)
 def _arm(anc, th):
-    """``cos theta, sin theta`` and the arm ``A w`` from the contact to ``G``, reversed (``w``: the contact point in the body frame)."""
+    """``cos theta``, ``sin theta``, the contact point ``w`` in the body frame (from G) and ``A w``, its
+    offset from G in the base frame (a corner's is fixed; a rolling face's moves by ``s1 = s1_0 - R (theta - theta_0)``)."""
     c = math.cos(th)
     sn = math.sin(th)
     if anc[AN_KIND] == POINT_ON_LINE:
