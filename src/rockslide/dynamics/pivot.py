@@ -40,6 +40,7 @@ import math
 
 from .._jit import njit
 from ..contact.geometry import ARC, LINE, POINT, turn
+from .rates import dalembert_power
 from .state import NQ, P_G, P_I, P_M, ROCK_STICK, mode_of, s_index
 
 # the pairs of profiles handled here (0: none, the general solve)
@@ -140,8 +141,8 @@ def tilt_rates(anc, th, om, aX, aY):
 
 @njit(cache=True, inline="always", _nrt=False)
 def _power(anc, Awx, Awy, om, aX, aY):
-    """The power of the d'Alembert force ``-M a`` on G, whose velocity is ``(X', Y') = theta' ((A w)_y, -(A w)_x)``."""
-    return -anc[AN_M] * (aX * (Awy * om) + aY * (-Awx * om))
+    """The work's rate (:func:`~rockslide.dynamics.rates.dalembert_power`): G moves at ``theta' ((A w)_y, -(A w)_x)``."""
+    return dalembert_power(anc[AN_M], aX, aY, Awy * om, -Awx * om)
 
 
 @njit(cache=True, _nrt=False)

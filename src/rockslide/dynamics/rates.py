@@ -41,6 +41,12 @@ def _full_solve(cs, sig, feat, y, aX, aY, P, S, ydot, lam):
 
 
 @njit(cache=True, inline="always", _nrt=False)
+def dalembert_power(M, aX, aY, vx, vy):
+    """The power of the d'Alembert force ``-M (aX, aY)`` on G moving at ``(vx, vy)``: the rate of the work ``W``."""
+    return -M * (aX * vx + aY * vy)
+
+
+@njit(cache=True, inline="always", _nrt=False)
 def _start(cs, y, aX, aY, P, ydot, lam):
     """Rates of the positions, and the whole of the seated body and free flight; whether a solve is needed."""
     for i in range(NQ):
@@ -57,7 +63,7 @@ def _start(cs, y, aX, aY, P, ydot, lam):
             lam[k, 0] = math.nan
             lam[k, 1] = math.nan
         return False
-    ydot[IW] = -P[P_M] * (aX * y[NQ] + aY * y[NQ + 1])
+    ydot[IW] = dalembert_power(P[P_M], aX, aY, y[NQ], y[NQ + 1])
     if mode == FLIGHT:
         for i in range(3, NQ):
             ydot[i] = 0.0
