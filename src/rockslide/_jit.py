@@ -1,12 +1,26 @@
 """The one place the kernels are compiled from: Numba's ``njit``.
 
-A wrapper, not a new decorator: it passes every argument on, with two
-defaults of Numba's private options kept here, outside the type checker's
-view of Numba's public signature: ``_nrt=False`` where a kernel asks for it
+A wrapper, not a new decorator: it passes every argument on, with three
+defaults of Numba's options (the first two private) kept here, outside the
+type checker's view of Numba's public signature: ``_nrt=False`` where a kernel asks for it
 (a kernel that allocates nothing on the heap, compiled without Numba's
-reference counting: a third of the run time otherwise), and ``no_cfunc_wrapper=True``
+reference counting: a third of the run time otherwise), ``no_cfunc_wrapper=True``
 (no kernel is called through a C function pointer, and the wrapper costs
-about a tenth of a first compilation).
+about a tenth of a first compilation) and ``forceinline=False``.
+
+Two ways of inlining, for two purposes.  ``forceinline=True`` marks the
+small kernels of a step's hot path (the stages, the event samples, the
+solve, the geometry and the Jacobian rows they call): each is compiled
+once and LLVM inlines it at every call, where a call would pass each
+array argument as its seven parts (in the runs of ``benchmarks/``, 0.66
+to 0.86 of the time of calls, for the same compilation time).  Numba
+inherits the flag into the callees it compiles while compiling such a
+kernel, which would inline the cold switches and impacts into every
+caller as well (twice the compilation, for little): hence the explicit
+default, which stops the inheritance.  Numba's own ``inline="always"``
+(its IR typed again in each caller) is kept for the stack allocators of
+:mod:`rockslide._alloc` and the work arrays made with them, whose arrays
+must live in the caller's frame.
 
 A cached kernel with declared signatures is compiled (or loaded from the
 cache) for them when it is first needed, not at import: a process loads
@@ -131,6 +145,7 @@ class _Deferred(CPUDispatcher):
 def njit(*args: Any, **kwargs: Any) -> Any:
     """``numba.njit(*args, **kwargs)``."""
     kwargs.setdefault("no_cfunc_wrapper", True)
+    kwargs.setdefault("forceinline", False)  # (set, so that no callee inherits it: see above)
     folder = _cache.claims_folder
     func = args[0] if args and callable(args[0]) else None
     sigs = None if func is not None or not args else args[0]

@@ -33,7 +33,7 @@ from ..dynamics.state import NQ, NY
 from .geometry import POINT, base_eval, body_eval, has_tangency, n_params, turn
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, forceinline=True)
 def n_rows(site):
     """Number of constraint rows: 2 position rows, plus tangency if smooth."""
     return 3 if has_tangency(site) else 2
@@ -45,7 +45,7 @@ J_WIDTH = 7
 
 
 # explicit types: a constant argument would compile it once per value
-@njit("UniTuple(f8, 6)(f8[::1], f8[::1], i8, f8[:, :, ::1], i8)", cache=True, _nrt=False)
+@njit("UniTuple(f8, 6)(f8[::1], f8[::1], i8, f8[:, :, ::1], i8)", cache=True, _nrt=False, forceinline=True)
 def constraint_rows(site, y, i0, J, k):
     """Fill ``J[k]`` with ``Cq`` (nr x 3), ``Cs`` (nr x np), ``gamma`` and ``C`` of a closed site.
 

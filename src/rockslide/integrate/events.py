@@ -254,7 +254,7 @@ def first_event(roots, mask):
     return best
 
 
-@njit(cache=True, inline="always", _nrt=False)
+@njit(cache=True, forceinline=True, _nrt=False)
 def _contact_point(site, y):
     """The contact point of a closed site (its nearest point on the body)."""
     _, s1, _, _, _ = closest_contact(site, y[0], y[1], y[2])
@@ -262,7 +262,7 @@ def _contact_point(site, y):
     return px, py
 
 
-@njit(cache=True, inline="always", _nrt=False)
+@njit(cache=True, forceinline=True, _nrt=False)
 def _moment_about(px, py, y, aX, aY, P):
     """Moment about the contact point ``(px, py)`` of gravity and d'Alembert force."""
     fx = -P[P_M] * aX
@@ -273,7 +273,7 @@ def _moment_about(px, py, y, aX, aY, P):
 assert SLIDE_TERMS == 31  # the terms _seated_from reads
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, forceinline=True)
 def seated_terms(S, feat, y, P, seat):
     """The seated body's event terms that depend on its pose alone, into ``seat`` (``Work.seat``).
 
@@ -294,7 +294,7 @@ def seated_terms(S, feat, y, P, seat):
     seat[SEAT_KEY + 4] = feat[1]
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, forceinline=True)
 def _seated_events(pts, T, y, aX, aY, P, g):
     """The seated body's events from its pose terms: contact points ``pts`` and the slide drive's ``T``."""
     load = P[P_G] + aY
@@ -310,7 +310,7 @@ def _seated_events(pts, T, y, aX, aY, P, g):
     g[EV_SEAT_SLIP] = slide_drive_of(T, aX, aY, P[P_M], P[P_G])[0]
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, forceinline=True)
 def face_margin(S, k, feat, y):
     """Event value of the finite face of closed site k (< 0 while it holds).
 
@@ -330,14 +330,14 @@ def face_margin(S, k, feat, y):
     return hi - s1u if feat == CORNER_HI else s1u - lo
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, forceinline=True)
 def gap_value(S, k, y):
     """The event value of open site k: minus its gap (its nearest feature's)."""
     _, gap, _, _, _ = nearest_feature(S, k, y[0], y[1], y[2])
     return -gap
 
 
-@njit("Tuple((i8, f8, f8, f8))(f8[:, :, ::1], i8, f8[::1], i8)", cache=True, _nrt=False)
+@njit("Tuple((i8, f8, f8, f8))(f8[:, :, ::1], i8, f8[::1], i8)", cache=True, _nrt=False, forceinline=True)
 def site_kinematics(S, k, y, f):
     """``(feature, gap, v_n, v_t)`` of site k at its nearest feature (``f < 0``) or at feature ``f``."""
     if f < 0:
@@ -348,7 +348,7 @@ def site_kinematics(S, k, y, f):
     return f, gap, vx * nx + vy * ny, vx * ny - vy * nx
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, forceinline=True)
 def open_site_event(S, k, y, touch_arm):
     """``(-gap, event value)`` of open site k.
 
@@ -365,7 +365,7 @@ def open_site_event(S, k, y, touch_arm):
     return -gap, (-vn if gap <= GAP_ARM else -gap)
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, forceinline=True)
 def event_values(cs, sig, feat, y, aX, aY, P, S, enabled, touch_arm, g, ydot, lam, wk):
     """Fill ``g`` (NEV) for the state ``y``; ``ydot`` and ``lam`` get its rates and forces.
 
@@ -385,7 +385,7 @@ def event_values(cs, sig, feat, y, aX, aY, P, S, enabled, touch_arm, g, ydot, la
     return _events_from(cs, sig, feat, y, aX, aY, P, S, enabled, touch_arm, g, lam, wk, ydot)
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, forceinline=True)
 def events_of(cs, sig, feat, y, aX, aY, P, S, enabled, touch_arm, g, lam, wk):
     """:func:`event_values` from the state's contact forces ``lam`` and what ``wk`` keeps of the solve
     that made them (the pivot's lever, :func:`~rockslide.dynamics.reduced.lever_x`, and a sliding
@@ -396,7 +396,7 @@ def events_of(cs, sig, feat, y, aX, aY, P, S, enabled, touch_arm, g, lam, wk):
 # (inlined in both: event_values, at every sample of every step, makes no second call, and solves
 # where it always did: a call of the solve before the first lines here made its seated steps a
 # fifth slower)
-@njit(cache=True, inline="always", _nrt=False)
+@njit(cache=True, forceinline=True, _nrt=False)
 def _events_from(cs, sig, feat, y, aX, aY, P, S, enabled, touch_arm, g, lam, wk, ydot):
     """The body of :func:`event_values` (``ydot``: its rates, solved here) and of :func:`events_of` (``None``)."""
     for k in range(NEV):
@@ -453,7 +453,7 @@ def _events_from(cs, sig, feat, y, aX, aY, P, S, enabled, touch_arm, g, lam, wk,
     return pen, pull, cone
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, forceinline=True)
 def _seated_from(seat, y, aX, aY, P, g):
     """The seated body's events from its pose terms ``seat`` (:func:`seated_terms`)."""
     o = 2 * NSITE

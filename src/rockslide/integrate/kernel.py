@@ -278,7 +278,7 @@ ROW_WIDTH = COL_FEAT + NSITE
 
 
 # explicit types: a constant argument would compile it once per value
-@njit("UniTuple(f8, 5)(f8[::1], f8[::1], i8)", cache=True, _nrt=False)
+@njit("UniTuple(f8, 5)(f8[::1], f8[::1], i8)", cache=True, _nrt=False, forceinline=True)
 def _normal_row(site, y, k):
     """Gradient of the gap of closed site k in q: ``(n, r x n)``, and ``r`` (from G)."""
     i0 = s_index(k)
@@ -289,7 +289,7 @@ def _normal_row(site, y, k):
 
 
 # explicit types: a constant argument would compile it once per value
-@njit("UniTuple(f8, 4)(f8[::1], f8[::1], i8)", cache=True, _nrt=False)
+@njit("UniTuple(f8, 4)(f8[::1], f8[::1], i8)", cache=True, _nrt=False, forceinline=True)
 def _site_params(site, y, k):
     """Contact parameters of closed site k from the closed-form nearest points.
 
@@ -305,7 +305,7 @@ def _site_params(site, y, k):
     return gap, nx, ny, -nx * ay + ny * ax
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, forceinline=True)
 def project(cs, feat, y, P, S, wk):
     """Put a state back on ``C = 0`` and ``C' = 0`` of its closed sites; return the residual.
 
@@ -439,7 +439,7 @@ def mass_weighted_removal(Gm, nrow, v0, v1, mi0, mi2, y, off):
         y[off + 2] -= mi2 * Gm[1, 2] * m1
 
 
-@njit(cache=True, inline="always", _nrt=False)
+@njit(cache=True, forceinline=True, _nrt=False)
 def _powers(theta):
     """``theta^1 .. theta^PD_DEGREE``, each from the one before."""
     p1 = theta
@@ -452,7 +452,7 @@ def _powers(theta):
     return p1, p2, p3, p4, p5, p6, p7, p7 * theta
 
 
-@njit(cache=True, inline="always", _nrt=False)
+@njit(cache=True, forceinline=True, _nrt=False)
 def _dense_weight(Pd, i, p):
     """Row i's weight ``sum_j Pd_ij theta^(j+1)`` from the powers ``p`` of theta (unrolled)."""
     w = Pd[i, 0] * p[0]
@@ -466,7 +466,7 @@ def _dense_weight(Pd, i, p):
     return w
 
 
-@njit(cache=True, inline="always", _nrt=False)
+@njit(cache=True, forceinline=True, _nrt=False)
 def _add_stage(out, K, i, h, w):
     """``out += h w K_i`` (rows of zero weight skipped)."""
     if w != 0.0:
@@ -498,7 +498,7 @@ def dense_weights(Pd, theta, w):
         w[i] = _dense_weight(Pd, i, p)
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, forceinline=True)
 def dense_at(y0, K, w, h, out):
     """:func:`dense_eval` of the positions and rates with the weights ``w`` of its ``theta`` made
     beforehand (:func:`dense_weights`): the same sums.  The running integrals keep ``y0``'s
@@ -530,7 +530,7 @@ def dense_tilt(y0, K, Pd, h, theta):
     return th, om
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, forceinline=True)
 def step_state(y0, K, Pd, h, theta, anc, out):
     """The state at ``t0 + theta h`` of a step (into ``out``): :func:`dense_eval`, or for a step rocking
     on a sticking pivot (``anc``, see :func:`_pivot_stages`) the tilt, its rate and the work on the
@@ -660,7 +660,7 @@ def energy_terms(y, P):
     return T, P[P_M] * P[P_G] * y[1]
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, forceinline=True)
 def energy_check(y, P, stats):
     """Track the energy balance ``T + V - W + D_f + D_i = E_0`` (MODEL.md section 8)."""
     T, V = energy_terms(y, P)
@@ -706,7 +706,7 @@ def record_until(rec, br, t_e, cs, sig, feat, y):
         ts = rec.pos[REC_LAST] + rec.save_dt
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, forceinline=True)
 def _stages(i0, i1, t, h, y, K, A, c, cs, sig, feat, P, S, frc, ytmp, yd, lam, wk):
     """Stages ``i0 .. i1 - 1`` of a step from ``(t, y)`` into ``K``."""
     for i in range(i0, i1):
@@ -726,7 +726,7 @@ def _stages(i0, i1, t, h, y, K, A, c, cs, sig, feat, P, S, frc, ytmp, yd, lam, w
             K[i, m] = yd[m]
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, forceinline=True)
 def error_norm(K, e, e3, n_step, y, ynew, h, atol, rtol, em, em3):
     """The scaled error of a step from ``y`` to ``ynew`` (accepted at 1 or less).
 
@@ -747,7 +747,7 @@ def error_norm(K, e, e3, n_step, y, ynew, h, atol, rtol, em, em3):
     return _scaled_norm(em, em3, y, ynew, h, atol, rtol)
 
 
-@njit(cache=True, inline="always", _nrt=False)
+@njit(cache=True, forceinline=True, _nrt=False)
 def _scaled_norm(em, em3, y, ynew, h, atol, rtol):
     """:func:`error_norm` from the estimates ``em``, ``em3`` (per unit step) of the positions and rates."""
     err5 = 0.0
@@ -763,7 +763,7 @@ def _scaled_norm(em, em3, y, ynew, h, atol, rtol):
     return err5 / math.sqrt((err5 + 0.01 * err3) * ERR_DIM)
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, forceinline=True)
 def pivot_error_norm(K, e, e3, n_step, y, ynew, h, atol, rtol, anc, em, em3):
     """:func:`error_norm` of a step rocking on a sticking pivot (:func:`_pivot_stages`): the estimates
     of the tilt and its rate, and those they make of the other coordinates, functions of the tilt
@@ -778,7 +778,7 @@ def pivot_error_norm(K, e, e3, n_step, y, ynew, h, atol, rtol, anc, em, em3):
     return _scaled_norm(em, em3, y, ynew, h, atol, rtol)
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, forceinline=True)
 def _pivot_stages(i0, i1, t, h, y, K, A, c, anc, frc):
     """Stages ``i0 .. i1 - 1`` of a step rocking on a sticking pivot (:mod:`rockslide.dynamics.pivot`).
 
@@ -803,7 +803,7 @@ def _pivot_stages(i0, i1, t, h, y, K, A, c, anc, frc):
         K[i, IW] = w_rate
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, forceinline=True)
 def _pivot_dense(y, K, w, h, anc, out):
     """:func:`dense_at` of a pivot step: the tilt and its rate summed as there, the rest from them."""
     for m in range(NY):
@@ -841,7 +841,7 @@ def restart_step(h_first, h_event, cs_before, cs_after, y_event, y):
     return h_event
 
 
-@njit(cache=True, inline="always", _nrt=False)
+@njit(cache=True, forceinline=True, _nrt=False)
 def _events_at(ts, ys, cs, sig, feat, P, S, frc, con, sc):
     """:func:`~rockslide.integrate.events.event_values` at ``(ts, ys)`` into ``sc.g`` (rates in ``sc.yd``,
     forces in ``sc.lam``); returns the invariants.  Rocking on a sticking pivot (``con.anc``) the rates
@@ -864,7 +864,7 @@ def _events_at(ts, ys, cs, sig, feat, P, S, frc, con, sc):
     return events_of(cs, sig, feat, ys, aX, aY, P, S, con.enabled, con.touch_arm, sc.g, lam, sc.wk)
 
 
-@njit(cache=True, inline="always", _nrt=False)
+@njit(cache=True, forceinline=True, _nrt=False)
 def _sample(j, ts, ys, cs, sig, feat, P, S, frc, con, sc):
     """Event sample ``j`` of a step, at ``(ts, ys)``: the event values in ``sc.G[j]``, ``|theta|``,
     ``theta'`` and the invariants in ``sc.ths``, ``sc.oms``, ``sc.inv``; the rates there in ``sc.yd``."""
