@@ -134,10 +134,11 @@ def test_workers_end_with_a_killed_sweep(tmp_path):
 
 
 def test_ctrl_c_stops_a_sweep_whose_runs_are_long(tmp_path):
-    # 1e5 s of shaking per run: each run takes far longer than the test waits
+    # 5e5 s of shaking per run (16 million seated steps, within max_steps): each run takes
+    # far longer (15-25 s) than the test waits, so that a Ctrl-C lost is a failure, not a sweep done
     out = tmp_path / "long.parquet"
     cmd = [sys.executable, "-m", "rockslide.cli", "map", "--preset", "housner-block", "--fmin", "2", "--fmax", "2.2",
-           "--fstep", "0.1", "--amin", "3", "--amax", "4", "--astep", "0.5", "--duration", "1e5", "--workers", "2",
+           "--fstep", "0.1", "--amin", "3", "--amax", "4", "--astep", "0.5", "--duration", "5e5", "--workers", "2",
            "--out", str(out)]  # fmt: skip
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
     workers = _workers(proc, 2, timeout=60)
