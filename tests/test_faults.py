@@ -134,8 +134,9 @@ def test_workers_end_with_a_killed_sweep(tmp_path):
 
 
 def test_ctrl_c_stops_a_sweep_whose_runs_are_long(tmp_path):
-    # 5e5 s of shaking per run (16 million seated steps, within max_steps): each run takes
-    # far longer (15-25 s) than the test waits, so that a Ctrl-C lost is a failure, not a sweep done
+    # 5e5 s of shaking per run (16-17.6 million seated steps, within max_steps): each run takes
+    # 9-25 s, and the 9 runs on 2 workers far longer than the 15 s the test allows after its
+    # Ctrl-C, so that a Ctrl-C lost is a failure, not a sweep done
     out = tmp_path / "long.parquet"
     cmd = [sys.executable, "-m", "rockslide.cli", "map", "--preset", "housner-block", "--fmin", "2", "--fmax", "2.2",
            "--fstep", "0.1", "--amin", "3", "--amax", "4", "--astep", "0.5", "--duration", "5e5", "--workers", "2",
@@ -145,7 +146,12 @@ def test_ctrl_c_stops_a_sweep_whose_runs_are_long(tmp_path):
     time.sleep(1.0)  # the workers are inside their first runs
     t0 = time.monotonic()
     os.killpg(proc.pid, signal.SIGINT)  # what a terminal's Ctrl-C does: the whole process group
-    stdout, stderr = proc.communicate(timeout=30)
+    try:
+        stdout, stderr = proc.communicate(timeout=30)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)  # (a sweep that ignored its Ctrl-C leaves nothing running)
+        proc.communicate()
+        pytest.fail("the sweep went on for 30 s after its Ctrl-C")
     assert time.monotonic() - t0 < 15
     assert proc.returncode == 130
     assert "Traceback" not in stderr
