@@ -8,19 +8,23 @@ reference counting: a third of the run time otherwise), ``no_cfunc_wrapper=True`
 (no kernel is called through a C function pointer, and the wrapper costs
 about a tenth of a first compilation) and ``forceinline=False``.
 
-Two ways of inlining, for two purposes.  ``forceinline=True`` marks the
-small kernels of a step's hot path (the stages, the event samples, the
-solve, the geometry and the Jacobian rows they call): each is compiled
-once and LLVM inlines it at every call, where a call would pass each
-array argument as its seven parts (in the runs of ``benchmarks/``, 0.66
-to 0.86 of the time of calls, for the same compilation time).  Numba
-inherits the flag into the callees it compiles while compiling such a
-kernel, which would inline the cold switches and impacts into every
-caller as well (twice the compilation, for little): hence the explicit
-default, which stops the inheritance.  Numba's own ``inline="always"``
-(its IR typed again in each caller) is kept for the stack allocators of
-:mod:`rockslide._alloc` and the work arrays made with them, whose arrays
-must live in the caller's frame.
+Two ways of inlining.  ``forceinline=True`` marks the kernels of a step's
+hot path that would otherwise be calls (the stages and their sums, the
+rates, the event values and samples, the projection, the geometry and the
+Jacobian rows they call): each is compiled once, and LLVM inlines it at
+every call, where a call would pass each array argument as its parts
+(5 + 2 ndim words).  In the runs of ``benchmarks/`` (two versions
+alternated) the runs take 0.48-0.64 of the time they took with the calls,
+for some 1.2 times the first compilation.  The small helpers keep Numba's
+own ``inline="always"`` (their IR typed again in each caller): made
+``forceinline`` they would each be a kernel of their own, compiled once
+per constant argument value, for a third more compilation and no faster
+code.  The stack allocators of :mod:`rockslide._alloc` and the work arrays
+made with them need it: their arrays live in the caller's frame.  Numba
+inherits ``forceinline`` into the callees it compiles while compiling a
+kernel that has it, and would inline the switches and impact laws such a
+kernel reaches into every caller (twice the compilation): the explicit
+default ``forceinline=False`` stops that.
 
 A cached kernel with declared signatures is compiled (or loaded from the
 cache) for them when it is first needed, not at import: a process loads

@@ -15,7 +15,7 @@ from .._jit import njit
 from .geometry import body_point, closest_contact
 
 
-@njit(cache=True, _nrt=False, forceinline=True)
+@njit(cache=True, _nrt=False)
 def slip_direction(lam_t_stick):
     """Sign of the slip that starts when sticking needs ``lam_t_stick``.
 
@@ -31,7 +31,7 @@ SENSE_TERMS = 15
 SLIDE_TERMS = 1 + 2 * SENSE_TERMS
 
 
-@njit(cache=True, _nrt=False, forceinline=True)
+@njit(cache=True, _nrt=False)
 def seated_slide_drive(S, feat, y, aX, aY, M, I, g, mu0):
     """Tendency of the seated body to slide on both sites at once (> 0: it slides).
 
@@ -87,7 +87,7 @@ def seated_slide_terms(S, feat, y, M, I, mu0):
 _NO_SENSE = (0.0,) * SENSE_TERMS
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@njit(cache=True, inline="always", _nrt=False)
 def _sense_terms(sigma, geo):
     """The ``SENSE_TERMS`` pose terms of one sense ``sigma`` of the motion ``u``."""
     M, I, mu0, u0, u1, u2, da, db, nxa, nya, rxa, rya, nxb, nyb, rxb, ryb = geo
@@ -106,7 +106,7 @@ def _sense_terms(sigma, geo):
     return (sa, sb, a00, a01, a02, a10, a11, a12, a20, a21, a22, c0, c1, c2, det)
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@njit(cache=True, inline="always", _nrt=False)
 def slide_drive_of(T, aX, aY, M, g):
     """:func:`seated_slide_drive` from its pose terms ``T`` (:func:`seated_slide_terms`) under ``(aX, aY)``."""
     if T[0] == 0.0:

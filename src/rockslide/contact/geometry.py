@@ -49,7 +49,7 @@ def rotate(theta, x, y):
     return turn(math.cos(theta), math.sin(theta), x, y)
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@njit(cache=True, inline="always", _nrt=False)
 def turn(c, s, x, y):
     """``A (x, y)`` for ``A`` given by ``c = cos(theta)``, ``s = sin(theta)`` (one angle, many vectors)."""
     return c * x - s * y, s * x + c * y

@@ -68,7 +68,7 @@ def new_impact_work():
     return ImpactWork(empty((3, 4, 4), F8), empty((14, 4), F8), empty((4, 4), I8))
 
 
-@njit("void(f8[:, ::1], i8, b1, f8[::1])", cache=True, _nrt=False, forceinline=True)
+@njit("void(f8[:, ::1], i8, b1, f8[::1])", cache=True, _nrt=False)
 def contact_row(fr, k, tangential, d):
     """``N_k = (n, r x n)`` (or ``T_k`` with ``t`` = ``n`` turned by -90 degrees) into ``d``."""
     nx, ny = fr[k, 2], fr[k, 3]
@@ -78,12 +78,12 @@ def contact_row(fr, k, tangential, d):
     d[2] = fr[k, 0] * dy - fr[k, 1] * dx
 
 
-@njit(cache=True, _nrt=False, forceinline=True)
+@njit(cache=True, _nrt=False)
 def _dot3(a, b):
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
-@njit(cache=True, _nrt=False, forceinline=True)
+@njit(cache=True, _nrt=False)
 def kinetic(v, Md):
     """``v^T M v / 2`` for the diagonal ``M = diag(Md)``."""
     return 0.5 * (Md[0] * v[0] * v[0] + Md[1] * v[1] * v[1] + Md[2] * v[2] * v[2])

@@ -103,7 +103,7 @@ def anchor(kind, k, site, y, P, anc):
         anc[AN_NX] = anc[AN_NY] = 0.0
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@njit(cache=True, inline="always", _nrt=False)
 def _arm(anc, th):
     """``cos theta``, ``sin theta``, the contact point ``w`` in the body frame (from G) and ``A w``, its
     offset from G in the base frame (a corner's is fixed; a rolling face's moves by ``s1 = s1_0 - R (theta - theta_0)``)."""
@@ -120,7 +120,7 @@ def _arm(anc, th):
     return c, sn, wx, wy, Awx, Awy
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@njit(cache=True, inline="always", _nrt=False)
 def _tilt_acc(anc, wx, wy, Awx, Awy, om, aX, aY):
     """theta'' from the arm (:func:`_arm`): the tilt's equation of the module docstring."""
     drive = (anc[AN_G] + aY) * Awx - aX * Awy
@@ -131,7 +131,7 @@ def _tilt_acc(anc, wx, wy, Awx, Awy, om, aX, aY):
     return M * (drive + anc[AN_R] * wt * (om * om)) / (anc[AN_I] + M * (wx * wx + wy * wy))
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@njit(cache=True, inline="always", _nrt=False)
 def tilt_rates(anc, th, om, aX, aY):
     """``(theta'', W')`` at the tilt ``th`` and its rate ``om`` under the base acceleration ``(aX, aY)``:
     the tilt's acceleration and the power of the d'Alembert force (the rate of the work ``W``)."""
@@ -139,7 +139,7 @@ def tilt_rates(anc, th, om, aX, aY):
     return _tilt_acc(anc, wx, wy, Awx, Awy, om, aX, aY), _power(anc, Awx, Awy, om, aX, aY)
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@njit(cache=True, inline="always", _nrt=False)
 def _power(anc, Awx, Awy, om, aX, aY):
     """The work's rate (:func:`~rockslide.dynamics.rates.dalembert_power`): G moves at ``theta' ((A w)_y, -(A w)_x)``."""
     return dalembert_power(anc[AN_M], aX, aY, Awy * om, -Awx * om)
@@ -235,7 +235,7 @@ def coordinate_errors(anc, th, om, e_th, e_om, e3_th, e3_om, em, em3):
     _errors_of(em3, e3_th, e3_om, j0, j1, d0, d1, R, i0, line)
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@njit(cache=True, inline="always", _nrt=False)
 def _errors_of(out, a, b, j0, j1, d0, d1, R, i0, line):
     """One estimate ``(a, b)`` of the tilt's and its rate's error through the columns of :func:`coordinate_errors`."""
     for m in range(2 * NQ):

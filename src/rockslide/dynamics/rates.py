@@ -40,13 +40,13 @@ def _full_solve(cs, sig, feat, y, aX, aY, P, S, ydot, lam):
             ydot[NQ + i0 + 1] = z[js]
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@njit(cache=True, inline="always", _nrt=False)
 def dalembert_power(M, aX, aY, vx, vy):
     """The power of the d'Alembert force ``-M (aX, aY)`` on G moving at ``(vx, vy)``: the rate of the work ``W``."""
     return -M * (aX * vx + aY * vy)
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@njit(cache=True, inline="always", _nrt=False)
 def _start(cs, y, aX, aY, P, ydot, lam):
     """Rates of the positions, and the whole of the seated body and free flight; whether a solve is needed."""
     for i in range(NQ):
@@ -76,7 +76,7 @@ def _start(cs, y, aX, aY, P, ydot, lam):
     return True
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@njit(cache=True, inline="always", _nrt=False)
 def _finish(cs, sig, feat, S, ydot, lam, vt0, vt1):
     """Parameter rates of the sites, and the rates of the friction dissipation and of the slip.
 
@@ -105,7 +105,7 @@ def _finish(cs, sig, feat, S, ydot, lam, vt0, vt1):
     ydot[ISLIP] = slip / n_slip if n_slip else 0.0
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@njit(cache=True, inline="always", _nrt=False)
 def _slip_velocities(cs, feat, y, S):
     """The tangential velocity of the material point at each sliding site (0 elsewhere)."""
     vt0 = slip_velocity(S[0, feat[0]], y, 0) if cs[0] == SLIP else 0.0

@@ -90,7 +90,7 @@ def new_work():
     return Work(empty((NSITE, 3, J_WIDTH), F8), empty((NSITE, R_WIDTH), F8), empty((2, 3), F8), full(SEAT_TERMS, np.nan, F8))
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@njit(cache=True, inline="always", _nrt=False)
 def _site_rows(site, y, k, fslip, J, row):
     """Rows of closed site k: ``(ok, a, c, B, r, gamma_roll)`` with ``a``, ``c``, ``B`` as 3-tuples.
 
@@ -136,7 +136,7 @@ def _site_rows(site, y, k, fslip, J, row):
     return True, (a0, a1, a2), c, (B0, B1, B2), r, groll
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@njit(cache=True, inline="always", _nrt=False)
 def _sdd(site, k, qdd0, qdd1, qdd2, J, ydot):
     """``s''`` of closed site k from ``Cs s'' = gamma - Cq q''`` (exact: consistent rows)."""
     i0 = s_index(k)
@@ -167,7 +167,7 @@ def _sdd(site, k, qdd0, qdd1, qdd2, J, ydot):
     ydot[NQ + i0 + 1] = (a00 * b1 - a01 * b0) / det
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@njit(cache=True, inline="always", _nrt=False)
 def _eliminate(h0, c0, r0, h1, c1, r1, two, P, aX, aY):
     """Step 3 of the module docstring: ``(x0, x1, q'')`` for the unknowns with rows ``h``, columns
     ``c`` and right-hand sides ``r`` (the second only when ``two``; ``M = diag(M, M, I)`` inverted)."""
@@ -194,7 +194,7 @@ def _eliminate(h0, c0, r0, h1, c1, r1, two, P, aX, aY):
     )  # fmt: skip
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@njit(cache=True, inline="always", _nrt=False)
 def _reduced_solve(cs, sig, sn, feat, y, aX, aY, P, S, lam, wk, ydot):
     """Steps 1-3 of the module docstring for the closed sites; fills ``q''`` in ``ydot`` and ``lam``.
 
@@ -249,7 +249,7 @@ def _reduced_solve(cs, sig, sn, feat, y, aX, aY, P, S, lam, wk, ydot):
     return True
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@njit(cache=True, inline="always", _nrt=False)
 def tangential_velocity(wk, k, y):
     """Tangential velocity of the material point at closed site k: its rolling row ``B q'``.
 
@@ -260,13 +260,13 @@ def tangential_velocity(wk, k, y):
     return row[k, R_B] * y[NQ] + row[k, R_B + 1] * y[NQ + 1] + row[k, R_B + 2] * y[NQ + 2]
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@njit(cache=True, inline="always", _nrt=False)
 def lever_x(wk, k):
     """Horizontal offset from G of the contact point of closed site k (``(A u)_x``), from the last solve."""
     return wk.J[k, 1, J_Q + 2]
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@njit(cache=True, inline="always", _nrt=False)
 def keep_lever(wk, k, x):
     """Keep ``x`` as closed site k's lever (:func:`lever_x`), as a solve does."""
     wk.J[k, 1, J_Q + 2] = x
@@ -274,7 +274,7 @@ def keep_lever(wk, k, x):
 
 # a call, not inlined: the rocking states take pivot_rates, and inlining this too into the
 # rates would cost a first compilation some 3 s for no measurable speed
-@njit(cache=True, _nrt=False, forceinline=True)
+@njit(cache=True, _nrt=False)
 def solve_rates(cs, sig, feat, y, aX, aY, P, S, ydot, lam, wk):
     """``q''``, ``s''`` and the contact forces of a state with closed sites (not seated).
 
@@ -315,7 +315,7 @@ def solve_rates(cs, sig, feat, y, aX, aY, P, S, ydot, lam, wk):
         _sdd(S[k, feat[k]], k, ydot[NQ], ydot[NQ + 1], ydot[NQ + 2], wk.J, ydot)
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@njit(cache=True, inline="always", _nrt=False)
 def _pivot_solve(k, sig_k, sn_k, a0, a1, a2, B0, B1, B2, r, groll, aX, aY, P, ydot, lam):
     """The elimination of :func:`_reduced_solve` for one closed site with its row ``a``, rolling
     row ``B`` and right-hand sides ``r``, ``gamma_roll``: ``q''`` into ``ydot``, the forces into
@@ -343,7 +343,7 @@ def _pivot_solve(k, sig_k, sn_k, a0, a1, a2, B0, B1, B2, r, groll, aX, aY, P, yd
     return qdd0, qdd1, qdd2
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@njit(cache=True, inline="always", _nrt=False)
 def _keep_rows(k, Aux, B0, B1, B2, wk):
     """What the callers read of a solve: the lever (:func:`lever_x`) and the rolling row (:func:`tangential_velocity`)."""
     wk.J[k, 1, J_Q + 2] = Aux
@@ -352,7 +352,7 @@ def _keep_rows(k, Aux, B0, B1, B2, wk):
     wk.row[k, R_B + 2] = B2
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@njit(cache=True, inline="always", _nrt=False)
 def _point_on_line(k, sig_k, sn_k, site, y, aX, aY, P, wk, ydot, lam):
     """A body point on a base line (a corner on flat ground): False without a normal direction."""
     i0 = s_index(k)
@@ -388,7 +388,7 @@ def _point_on_line(k, sig_k, sn_k, site, y, aX, aY, P, wk, ydot, lam):
     return True
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@njit(cache=True, inline="always", _nrt=False)
 def _line_on_arc(k, sig_k, sn_k, site, y, aX, aY, P, wk, ydot, lam):
     """A body line rolling on a base arc (a face on a rounded support): False without a normal direction."""
     i0 = s_index(k)
@@ -449,7 +449,7 @@ def _line_on_arc(k, sig_k, sn_k, site, y, aX, aY, P, wk, ydot, lam):
     return True
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@njit(cache=True, inline="always", _nrt=False)
 def pivot_rates(cs, sig, feat, y, aX, aY, P, S, ydot, lam, wk):
     """The rates of a body rocking on one site in closed form, for the usual pairs of profiles.
 

@@ -254,7 +254,7 @@ def first_event(roots, mask):
     return best
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@njit(cache=True, inline="always", _nrt=False)
 def _contact_point(site, y):
     """The contact point of a closed site (its nearest point on the body)."""
     _, s1, _, _, _ = closest_contact(site, y[0], y[1], y[2])
@@ -262,7 +262,7 @@ def _contact_point(site, y):
     return px, py
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@njit(cache=True, inline="always", _nrt=False)
 def _moment_about(px, py, y, aX, aY, P):
     """Moment about the contact point ``(px, py)`` of gravity and d'Alembert force."""
     fx = -P[P_M] * aX
@@ -396,7 +396,7 @@ def events_of(cs, sig, feat, y, aX, aY, P, S, enabled, touch_arm, g, lam, wk):
 # (inlined in both: event_values, at every sample of every step, makes no second call, and solves
 # where it always did: a call of the solve before the first lines here made its seated steps a
 # fifth slower)
-@njit(cache=True, forceinline=True, _nrt=False)
+@njit(cache=True, inline="always", _nrt=False)
 def _events_from(cs, sig, feat, y, aX, aY, P, S, enabled, touch_arm, g, lam, wk, ydot):
     """The body of :func:`event_values` (``ydot``: its rates, solved here) and of :func:`events_of` (``None``)."""
     for k in range(NEV):

@@ -439,7 +439,7 @@ def mass_weighted_removal(Gm, nrow, v0, v1, mi0, mi2, y, off):
         y[off + 2] -= mi2 * Gm[1, 2] * m1
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@njit(cache=True, inline="always", _nrt=False)
 def _powers(theta):
     """``theta^1 .. theta^PD_DEGREE``, each from the one before."""
     p1 = theta
@@ -452,7 +452,7 @@ def _powers(theta):
     return p1, p2, p3, p4, p5, p6, p7, p7 * theta
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@njit(cache=True, inline="always", _nrt=False)
 def _dense_weight(Pd, i, p):
     """Row i's weight ``sum_j Pd_ij theta^(j+1)`` from the powers ``p`` of theta (unrolled)."""
     w = Pd[i, 0] * p[0]
@@ -466,7 +466,7 @@ def _dense_weight(Pd, i, p):
     return w
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@njit(cache=True, inline="always", _nrt=False)
 def _add_stage(out, K, i, h, w):
     """``out += h w K_i`` (rows of zero weight skipped)."""
     if w != 0.0:
@@ -747,7 +747,7 @@ def error_norm(K, e, e3, n_step, y, ynew, h, atol, rtol, em, em3):
     return _scaled_norm(em, em3, y, ynew, h, atol, rtol)
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@njit(cache=True, inline="always", _nrt=False)
 def _scaled_norm(em, em3, y, ynew, h, atol, rtol):
     """:func:`error_norm` from the estimates ``em``, ``em3`` (per unit step) of the positions and rates."""
     err5 = 0.0
@@ -841,7 +841,7 @@ def restart_step(h_first, h_event, cs_before, cs_after, y_event, y):
     return h_event
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@njit(cache=True, inline="always", _nrt=False)
 def _events_at(ts, ys, cs, sig, feat, P, S, frc, con, sc):
     """:func:`~rockslide.integrate.events.event_values` at ``(ts, ys)`` into ``sc.g`` (rates in ``sc.yd``,
     forces in ``sc.lam``); returns the invariants.  Rocking on a sticking pivot (``con.anc``) the rates
@@ -864,7 +864,7 @@ def _events_at(ts, ys, cs, sig, feat, P, S, frc, con, sc):
     return events_of(cs, sig, feat, ys, aX, aY, P, S, con.enabled, con.touch_arm, sc.g, lam, sc.wk)
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@njit(cache=True, inline="always", _nrt=False)
 def _sample(j, ts, ys, cs, sig, feat, P, S, frc, con, sc):
     """Event sample ``j`` of a step, at ``(ts, ys)``: the event values in ``sc.G[j]``, ``|theta|``,
     ``theta'`` and the invariants in ``sc.ths``, ``sc.oms``, ``sc.inv``; the rates there in ``sc.yd``."""

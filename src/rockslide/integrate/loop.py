@@ -200,7 +200,7 @@ def _copy(a, b):
         b[m] = a[m]
 
 
-@njit(cache=True, forceinline=True)
+@njit(cache=True, inline="always")
 def _fail(pr, kind, t, site, value):
     pr.fail[FL_KIND] = kind
     pr.fail[FL_T] = t
@@ -208,7 +208,7 @@ def _fail(pr, kind, t, site, value):
     pr.fail[FL_VALUE] = value
 
 
-@njit(cache=True, forceinline=True)
+@njit(cache=True, inline="always")
 def _recent(pr, row, t):
     """Whether the last ``ZENO_COUNT`` impacts of ring ``row`` all lie within ``ZENO_WINDOW`` of ``t``."""
     c = pr.zn[row]
@@ -268,7 +268,7 @@ def _log_transition(lg, t, old_cs, old_sig, cs, sig):
             _log(lg.buf, lg.pos, t, K_SLIP_ONSET, k)
 
 
-@njit(cache=True, forceinline=True)
+@njit(cache=True, inline="always")
 def settle(con, y, t, closing, P, S, frc, st, pr, lg, ws):
     """Apply the impacts that are due, then choose a consistent state (in ``con``).
 
@@ -309,7 +309,7 @@ def settle(con, y, t, closing, P, S, frc, st, pr, lg, ws):
     return True
 
 
-@njit(cache=True, _nrt=False, forceinline=True)
+@njit(cache=True, _nrt=False)
 def _next_feature(S, k, f, y):
     """Feature after a face event: from the face to the end corner reached, or back."""
     if f != FACE:
@@ -318,7 +318,7 @@ def _next_feature(S, k, f, y):
     return CORNER_HI if y[s_index(k)] > 0.5 * (row[EXT_LO] + row[EXT_HI]) else CORNER_LO
 
 
-@njit(cache=True, forceinline=True)
+@njit(cache=True, inline="always")
 def switch(k, con, y, t, P, S, frc, st, pr, lg, ws):
     """Apply event k at ``(t, y)``: the next state in ``con`` and ``y``; ``SW_*`` (``ws``: :class:`SwitchWork`)."""
     _, pivot = mode_of(con.cs)

@@ -91,7 +91,7 @@ CHOSEN, BELOW_BASE, NONE_CONSISTENT = 0, 1, 2
 FD_TAU = 1e-6
 
 
-@njit(cache=True, _nrt=False, forceinline=True)
+@njit(cache=True, _nrt=False)
 def approaching_site(S, y, closing):
     """The touching site approaching the base fastest (an impact is due), or -1.
 
@@ -108,7 +108,7 @@ def approaching_site(S, y, closing):
     return best
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@njit(cache=True, inline="always", _nrt=False)
 def _shifted_rate(S, k, y, yd, f, z, sgn):
     """The gap rate of site k at ``q + sgn tau q'``, ``q' + sgn tau q''`` (``z``: scratch)."""
     for m in range(NY):
@@ -119,7 +119,7 @@ def _shifted_rate(S, k, y, yd, f, z, sgn):
     return site_kinematics(S, k, z, f)[2]
 
 
-@njit(cache=True, _nrt=False, forceinline=True)
+@njit(cache=True, _nrt=False)
 def _normal_acc(S, k, y, yd, f, z):
     """Second derivative of the gap of site k along the motion ``yd``.
 
@@ -133,7 +133,7 @@ def _normal_acc(S, k, y, yd, f, z):
     return (ahead - behind) / (2.0 * FD_TAU)
 
 
-@njit(cache=True, _nrt=False, forceinline=True)
+@njit(cache=True, _nrt=False)
 def _tangential_acc(S, k, y, yd, f):
     """Tangential acceleration of the body's material point at site k."""
     _, s1, _, nx, ny = closest_contact(S[k, f], y[0], y[1], y[2])
@@ -180,7 +180,7 @@ def _consistent(cs, sig, feat, y, aX, aY, P, S, slide, acc_tol, cw):
     return True
 
 
-@njit(cache=True, forceinline=True, _nrt=False)
+@njit(cache=True, inline="always", _nrt=False)
 def _try(cs, sig, k_cs, s0, s1, ctx):
     """Set the candidate ``k_cs = (cs_A, cs_B)``, ``(s0, s1)`` in ``cs, sig``; whether it is consistent."""
     feat, y, aX, aY, P, S, slide, acc_tol, cw = ctx
