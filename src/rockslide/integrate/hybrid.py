@@ -204,8 +204,6 @@ class _Run:
         self.bilateral_pulled = False
         #: per site: arm its gap event at once when a state starts with it touching
         self.touch_arm = _ALL_SITES.copy()
-        #: the reference loop's pivot anchor (kept from one call of advance to the next, as the compiled loop keeps its own)
-        self.anchor = np.zeros(AN_WIDTH)
         self.events: list[Event] = []
         #: the compiled loop's event rows (columns ``loop.LG_*``), in the order logged
         self.log_rows: list[np.ndarray] = []
@@ -224,6 +222,12 @@ class _Run:
         self.t_static_limit: float | None = None
         self.impact_times: list[float] = []
         self.site_impacts: list[list[float]] = [[] for _ in range(NSITE)]
+
+    @cached_property
+    def anchor(self) -> np.ndarray:
+        """The reference loop's pivot anchor, kept from one call of ``advance`` to the next (the compiled
+        loop keeps its own in its :class:`~rockslide.integrate.kernel.Contact`; made when first read)."""
+        return np.zeros(AN_WIDTH)
 
     @cached_property
     def chooser(self) -> ModeChooser:
