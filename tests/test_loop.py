@@ -286,7 +286,7 @@ def test_a_log_filled_many_times_gives_the_events_of_one_fill(monkeypatch):
     monkeypatch.setattr(hybrid, "LOG_ROWS", loop.LOG_MARGIN + 6)
     calls = []
     run_hybrid = loop.run_hybrid
-    monkeypatch.setattr(loop, "run_hybrid", lambda *a: calls.append(a[10].buf.shape[0]) or run_hybrid(*a))
+    monkeypatch.setattr(loop, "run_hybrid", lambda *a: calls.append(a[10][0].shape[0]) or run_hybrid(*a))
     pieces = rs.simulate(model, SINE, duration)
     assert len(calls) >= len(whole.events) // 30 and set(calls) == {loop.LOG_MARGIN + 6}
     assert len(whole.events) > 40

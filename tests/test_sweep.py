@@ -103,7 +103,7 @@ def test_a_failed_run_is_recorded_and_the_sweep_goes_on(monkeypatch):
     class Breaks:
         """A run whose loop raises."""
 
-        def execute(self):
+        def run_loop(self):
             raise RuntimeError("injected failure in the loop")
 
     def flaky(model, exc, *a, **k):

@@ -350,14 +350,35 @@ class _Run:
             self.outcome = self._breakdown(exc)
 
     def execute(self):
-        """The run's loop from its :meth:`start`: ``(status, message, t_end)`` (also kept as ``outcome``)."""
+        """The run's loop from its :meth:`start`, then its :meth:`finish`: ``(status, message, t_end)``
+        (also kept as ``outcome``)."""
+        self.run_loop()
+        return self.finish()
+
+    def run_loop(self):
+        """The run's loop from its :meth:`start`; what it leaves is read by :meth:`finish`.
+
+        Apart from :meth:`finish` so that a sweep runs the loops of a chunk's
+        runs one after the other with no Python work between them but a
+        call (the first Python after a compiled loop finds the processor's
+        caches taken by it, and its work then costs several times as much).
+        """
         self.guard.start_clock()
         try:
             if self.outcome is None:
                 if self.engine == "compiled":
-                    self.outcome = self._run_compiled()
+                    self._ended = self._loop_compiled()
                 else:
                     self.outcome = self._run_reference(self.y0, self.st0)
+        except ArithmeticError as exc:
+            self.outcome = self._breakdown(exc)
+
+    def finish(self):
+        """After :meth:`run_loop`: the outcome, with the saved states and events kept and the model's
+        invariants checked; ``(status, message, t_end)`` (also kept as ``outcome``)."""
+        try:
+            if self.outcome is None:
+                self.outcome = self._compiled_outcome(*self._ended)
             self.flush()
             if self.outcome[0] != "failed":
                 bad = self.broken_invariant()
@@ -397,26 +418,39 @@ class _Run:
         lps[lp.LP_EVENT_BUDGET] = self.guard.event_budget(0.0)
         self.pr = lp.Progress(lps, y.copy(), np.zeros((NSITE + 1, ZENO_COUNT)), np.zeros(NSITE + 1, dtype=np.int64), np.zeros(4))
         self.y_run = y.copy()
+        # the bundles as plain tuples: Numba's dispatcher reads their types in a third of
+        # a named tuple's time (some 12 us a call; see loop.run_hybrid)
+        self.call_args = (
+            self.y_run, tuple(self.con), self.P, self.S, tuple(self.frc), tuple(self.tab), tuple(self.ctl), tuple(self.rec),
+            tuple(self.rec_step), tuple(self.settings), tuple(self.lg), tuple(self.pr),
+        )  # fmt: skip
 
-    def _run_compiled(self):
-        y, con, settings, pr = self.y_run, self.con, self.settings, self.pr
-        lps = pr.lp
-        stopped = None
+    def _loop_compiled(self):
+        """The compiled loop through its pauses to its end: ``(code, the message of a guard that
+        stopped it or None)``, for :meth:`_compiled_outcome`."""
+        args, lps = self.call_args, self.pr.lp
         while True:
-            code = lp.run_hybrid(y, con, self.P, self.S, self.frc, self.tab, self.ctl, self.rec, self.rec_step, settings, self.lg, pr)
-            self.t_now = t = float(lps[lp.LP_T])
-            self.flush_log()
-            if code == lp.PAUSE_ROWS:
+            code = lp.run_hybrid(*args)
+            if code == lp.PAUSE_LOG:
+                self.flush_log()
+            elif code == lp.PAUSE_ROWS:
                 self.flush()
             elif code == lp.PAUSE_CHECK:
+                t = float(lps[lp.LP_T])
                 stopped = self.check_guard(lps[lp.LP_EVENTS], t)
                 if stopped:
-                    self.save(t, y, con)  # the state where it stopped
-                    break
+                    self.save(t, self.y_run, self.con)  # the state where it stopped
+                    return code, stopped
                 lps[lp.LP_EVENT_BUDGET] = self.guard.event_budget(lps[lp.LP_EVENTS])
-            elif code != lp.PAUSE_LOG:
-                break
-        self.y_last = pr.y_last
+            else:
+                return code, None
+
+    def _compiled_outcome(self, code, stopped):
+        """The outcome of the compiled loop's end ``code`` (or of the guard message ``stopped``), its events kept."""
+        lps = self.pr.lp
+        self.t_now = t = float(lps[lp.LP_T])
+        self.flush_log()
+        self.y_last = self.pr.y_last
         tn, ts = lps[lp.LP_T_NEG_LAMN], lps[lp.LP_T_STATIC]
         self.t_first_negative_lam_n = None if math.isnan(tn) else float(tn)
         self.t_static_limit = None if math.isnan(ts) else float(ts)
@@ -426,7 +460,7 @@ class _Run:
             return "completed", _completed(), t
         if code == lp.END_OVERTURNED:
             return "overturned", _overturned(t), t
-        return "failed", self.compiled_failure(pr.fail), t
+        return "failed", self.compiled_failure(self.pr.fail), t
 
     def check_guard(self, events, t):
         """A guard's message if the run has reached one; otherwise the next step budget is set."""

@@ -377,15 +377,23 @@ def _set_enabled(con, P, pulled):
 
 
 @njit(cache=True, _nrt=False)
-def run_hybrid(y, con, P, S, frc, tab, ctl, rec, rec_step, st, lg, pr):
+def run_hybrid(y, con_t, P, S, frc_t, tab_t, ctl_t, rec_t, rec_step_t, st_t, lg_t, pr_t):
     """Run (or go on with) the hybrid motion from ``(lp[LP_T], y)`` in state ``con``.
 
+    The bundles ``con``, ``frc``, ``tab``, ``ctl``, ``rec``, ``rec_step``,
+    ``st`` (:class:`Settings`), ``lg`` and ``pr`` come as plain tuples of
+    their fields (``tuple(bundle)``) and are made named tuples again here:
+    Numba's dispatcher reads the types of a plain tuple in a third of a
+    named tuple's time, some 12 microseconds a call of a sweep's run.
     ``rec_step``: the recorder ``advance`` writes to, the same rows as
     ``rec`` less ``ROWS_RESERVED``.  Returns ``END_*`` or ``PAUSE_*``;
     after a pause, empty the buffer (or check the guards and raise the
     budgets) and call again with the same arguments.  Compiled without
     reference counting: its calls pass the bundles of arrays as they are.
     """
+    con, frc, tab, ctl = kn.Contact(*con_t), kn.Forcing(*frc_t), kn.Tableau(*tab_t), kn.Control(*ctl_t)
+    rec, rec_step, st = kn.Recorder(*rec_t), kn.Recorder(*rec_step_t), Settings(*st_t)
+    lg, pr = Log(*lg_t), Progress(*pr_t)
     # the work arrays (of the steps, the event bracket and the switches), made here on this
     # call's stack (rockslide._alloc), not passed in, which keeps a call short; nothing the
     # loop calls allocates

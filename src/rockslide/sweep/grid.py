@@ -131,11 +131,12 @@ def _failed(row: dict, exc: Exception) -> None:
 def run_points(tasks: list) -> list[dict]:
     """The rows of :func:`run_point` for a chunk of tasks, in order, made in three phases.
 
-    The runs are all prepared (checks, arrays, starts), then all executed,
-    then all read into rows: each phase's Python code stays in the
-    processor's caches, which a compiled run between two would have taken
-    (the Python work of a sweep's run is about a third less).  A row's
-    ``wall_time`` adds up its own parts of the three phases.
+    The runs are all prepared (checks, arrays, starts), then their loops
+    run one after the other (``run_loop``), then all are finished and read
+    into rows: each phase's Python code stays in the processor's caches,
+    which a compiled run between two would have taken (the Python work of
+    a sweep's run is about a third less).  A row's ``wall_time`` adds up
+    its own parts of the three phases.
     """
     rows: list[dict] = []
     runs: list = []  # each run prepared, or the exception that ended it
@@ -156,7 +157,7 @@ def run_points(tasks: list) -> list[dict]:
         if not isinstance(run, Exception):
             t0 = time.perf_counter()
             try:
-                run.execute()
+                run.run_loop()
             except Exception as exc:  # (as above)
                 runs[i] = exc
             times[i] += time.perf_counter() - t0
@@ -166,6 +167,7 @@ def run_points(tasks: list) -> list[dict]:
             _failed(row, run)
         else:
             try:
+                run.finish()
                 res = result_of(run)
                 s = res.summary(events=False)  # (its keys are SUMMARY_KEYS)
                 row.update(s)
