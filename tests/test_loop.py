@@ -286,9 +286,20 @@ def test_a_log_filled_many_times_gives_the_events_of_one_fill(monkeypatch):
     monkeypatch.setattr(hybrid, "LOG_ROWS", loop.LOG_MARGIN + 6)
     calls = []
     run_hybrid = loop.run_hybrid
-    monkeypatch.setattr(loop, "run_hybrid", lambda *a: calls.append(a[10][0].shape[0]) or run_hybrid(*a))
+    # (the log is the call's eleventh argument, as a plain tuple of its fields)
+    monkeypatch.setattr(loop, "run_hybrid", lambda *a: calls.append(loop.Log(*a[10]).buf.shape[0]) or run_hybrid(*a))
     pieces = rs.simulate(model, SINE, duration)
     assert len(calls) >= len(whole.events) // 30 and set(calls) == {loop.LOG_MARGIN + 6}
     assert len(whole.events) > 40
     assert pieces.events == whole.events
     assert pieces.summary() == whole.summary()
+    # a sweep's way: the loop, then (apart) its finish, and a second loop call that does nothing
+    run = hybrid.prepare(model, SINE, duration)
+    with pytest.raises(RuntimeError, match="loop has not run"):
+        run.finish()
+    run.run_loop()
+    run.run_loop()
+    run.finish()
+    apart = hybrid.result_of(run)
+    assert apart.events == whole.events
+    assert apart.summary() == whole.summary()

@@ -106,20 +106,32 @@ def test_a_failed_run_is_recorded_and_the_sweep_goes_on(monkeypatch):
         def run_loop(self):
             raise RuntimeError("injected failure in the loop")
 
+    class BreaksLate:
+        """A run whose loop ends and whose finish raises."""
+
+        def run_loop(self):
+            pass
+
+        def finish(self):
+            raise RuntimeError("injected failure in the finish")
+
     def flaky(model, exc, *a, **k):
-        # a failure in a chunk's first phase (setting up) and one in its second (the loop)
+        # a failure in each of a chunk's three phases: setting up, the loops, finishing and reading
         if abs(exc.amplitude - 11.0) < 1e-9:
             raise RuntimeError("injected failure")
         if abs(exc.amplitude - 8.0) < 1e-9:
             return Breaks()
+        if abs(exc.amplitude - 14.0) < 1e-9:
+            return BreaksLate()
         return real(model, exc, *a, **k)
 
     monkeypatch.setattr(grid, "prepare", flaky)
     spec = SweepSpec("nozaki2009", False, {}, (0.5,), axis(5.0, 14.0, 3.0, "amplitude"), tol=0.5)
     res = frequency_amplitude_map(spec, SerialExecutor())
     failed = sorted((r for r in res.rows if r["class"] == "failed"), key=lambda r: r["amplitude"])
-    assert [r["amplitude"] for r in failed] == [8.0, 11.0]
+    assert [r["amplitude"] for r in failed] == [8.0, 11.0, 14.0]
     assert "injected failure in the loop" in failed[0]["message"] and "injected failure" in failed[1]["message"]
+    assert "injected failure in the finish" in failed[2]["message"]
     assert all(r["status"] == "failed" and r["events"] == "[]" for r in failed)
     ok = [r for r in res.rows if r["class"] != "failed"]
     assert ok and all(r["status"] in ("completed", "overturned") for r in ok)

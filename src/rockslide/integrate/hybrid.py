@@ -329,6 +329,8 @@ class _Run:
         """
         self.t_now = 0.0
         self.outcome = None
+        #: what the run's loop left for finish (see run_loop)
+        self._loop_end = None
         try:
             y, st = self.initial(theta0, omega0)
             T0, V0 = kn.energy_terms(y, self.P)
@@ -356,20 +358,22 @@ class _Run:
         return self.finish()
 
     def run_loop(self):
-        """The run's loop from its :meth:`start`; what it leaves is read by :meth:`finish`.
+        """The run's loop from its :meth:`start` (once: a second call does nothing); what it leaves
+        is read by :meth:`finish`.
 
         Apart from :meth:`finish` so that a sweep runs the loops of a chunk's
-        runs one after the other with no Python work between them but a
-        call (the first Python after a compiled loop finds the processor's
-        caches taken by it, and its work then costs several times as much).
+        runs one after the other, with only the calls and their pauses'
+        Python work between them (the first Python after a compiled loop
+        finds the processor's caches taken by it, and its work then costs
+        several times as much).
         """
         self.guard.start_clock()
         try:
-            if self.outcome is None:
+            if self.outcome is None and self._loop_end is None:
                 if self.engine == "compiled":
-                    self._ended = self._loop_compiled()
+                    self._loop_end = self._loop_compiled()
                 else:
-                    self.outcome = self._run_reference(self.y0, self.st0)
+                    self._loop_end = self._run_reference(self.y0, self.st0)
         except ArithmeticError as exc:
             self.outcome = self._breakdown(exc)
 
@@ -378,7 +382,11 @@ class _Run:
         invariants checked; ``(status, message, t_end)`` (also kept as ``outcome``)."""
         try:
             if self.outcome is None:
-                self.outcome = self._compiled_outcome(*self._ended)
+                if self._loop_end is None:
+                    raise RuntimeError("finish: the run's loop has not run (run.run_loop(), or run.execute())")
+                end = self._loop_end
+                # (the compiled loop's end code and guard message; the reference loop's outcome)
+                self.outcome = self._compiled_outcome(*end) if self.engine == "compiled" else end
             self.flush()
             if self.outcome[0] != "failed":
                 bad = self.broken_invariant()
@@ -418,8 +426,9 @@ class _Run:
         lps[lp.LP_EVENT_BUDGET] = self.guard.event_budget(0.0)
         self.pr = lp.Progress(lps, y.copy(), np.zeros((NSITE + 1, ZENO_COUNT)), np.zeros(NSITE + 1, dtype=np.int64), np.zeros(4))
         self.y_run = y.copy()
-        # the bundles as plain tuples: Numba's dispatcher reads their types in a third of
-        # a named tuple's time (some 12 us a call; see loop.run_hybrid)
+        # the bundles as plain tuples: Numba's dispatcher reads their types in a third of a
+        # named tuple's time (see loop.run_hybrid). They hold the bundles' arrays, so from
+        # here on the bundles are changed in place only, never replaced.
         self.call_args = (
             self.y_run, tuple(self.con), self.P, self.S, tuple(self.frc), tuple(self.tab), tuple(self.ctl), tuple(self.rec),
             tuple(self.rec_step), tuple(self.settings), tuple(self.lg), tuple(self.pr),
@@ -890,8 +899,8 @@ def prepare(model, excitation, duration, **options) -> _Run:
     """:func:`simulate`'s run of the same arguments (its defaults where not given), checked and
     started but not run: ``run.execute()``, then :func:`result_of`.
 
-    (A sweep prepares a chunk of runs, executes them, then reads their
-    results: see :meth:`_Run.start`.)
+    (A sweep prepares a chunk of runs, runs their loops, then finishes
+    and reads each: see :meth:`_Run.start` and :meth:`_Run.run_loop`.)
     """
     unknown = options.keys() - _OPTIONS.keys()
     if unknown:
@@ -914,7 +923,7 @@ _OPTIONS = {name: p.default for name, p in inspect.signature(simulate).parameter
 def result_of(run: _Run) -> Result:
     """The :class:`Result` of an executed run."""
     if run.outcome is None:
-        raise RuntimeError("result_of: the run has not been executed (run.execute())")
+        raise RuntimeError("result_of: the run has not been executed (run.execute(), or run.run_loop() then run.finish())")
     status, message, t_end = run.outcome
     model = run.model
     rows = np.vstack(run.rows) if run.rows else _NO_ROWS

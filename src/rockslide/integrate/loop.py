@@ -384,7 +384,7 @@ def run_hybrid(y, con_t, P, S, frc_t, tab_t, ctl_t, rec_t, rec_step_t, st_t, lg_
     ``st`` (:class:`Settings`), ``lg`` and ``pr`` come as plain tuples of
     their fields (``tuple(bundle)``) and are made named tuples again here:
     Numba's dispatcher reads the types of a plain tuple in a third of a
-    named tuple's time, some 12 microseconds a call of a sweep's run.
+    named tuple's time: a call takes some 6 microseconds against 17.
     ``rec_step``: the recorder ``advance`` writes to, the same rows as
     ``rec`` less ``ROWS_RESERVED``.  Returns ``END_*`` or ``PAUSE_*``;
     after a pause, empty the buffer (or check the guards and raise the
