@@ -203,6 +203,9 @@ def test_one_degree_of_freedom_equation_equals_the_elimination_on_the_constraint
         B = np.empty(3)
         rolling_terms(site, on[:3], on[i0 : i0 + 2], on[NQ : NQ + 3], on[NQ + i0 : NQ + i0 + 2], B)
         assert abs(B @ on[NQ : NQ + 3]) < 1e-12
+        # the velocity of G the tilt makes (the work's rate below is the d'Alembert force's power on it)
+        Awx, Awy = pv._arm(anc, on[2])[4:]
+        assert (Awy * on[NQ + 2], -Awx * on[NQ + 2]) == (on[NQ], on[NQ + 1])
         # theta'' of the tilt's equation and of the elimination, the work's rate, the contact
         # force and the contact point's offset from G: under the run's base acceleration and
         # under one with a vertical part too

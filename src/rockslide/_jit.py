@@ -19,8 +19,9 @@ for some 1.2 times the first compilation.  The small helpers keep Numba's
 own ``inline="always"`` (their IR typed again in each caller): made
 ``forceinline`` they would each be a kernel of their own, compiled once
 per constant argument value, for a third more compilation and slower
-runs (the slide run 0.78 of the calls' time, against 0.64).  The stack allocators of :mod:`rockslide._alloc` and the work arrays
-made with them need it: their arrays live in the caller's frame.  Numba
+runs (the slide run 0.78 of the calls' time, against 0.64).  The stack
+allocators of :mod:`rockslide._alloc` and the work arrays made with them
+need ``inline="always"``: their arrays live in the caller's frame.  Numba
 inherits ``forceinline`` into the callees it compiles while compiling a
 kernel that has it, and would inline the switches and impact laws such a
 kernel reaches into every caller (twice the compilation): the explicit
