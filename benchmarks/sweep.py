@@ -3,12 +3,12 @@
 Prints two tables: runs per second of the same map (``nozaki2009`` with
 slide, 0.3-1.5 Hz by 0.3, 5-30 m/s^2 by 0.5, thresholds to 0.01) on one
 process and on all local cores, with every row written to a results store
-as it completes; and the Python work per run (model, setup, result, row,
-store) against the time of the run itself: a third of the map's runs again
-in chunks as a sweep's workers run them, their time outside the compiled
-loops, the parts of it that are timed on their own (set-up, summary, events
-text) and the store appends of their rows.  The
-second table is measured ``--repeats`` times, one column each (the
+as it completes (a chunk's rows together); and the Python work per run
+(model, setup, result, row, store) against the time of the run itself: a
+third of the map's runs again in chunks as a sweep's workers run them,
+their time outside the compiled loops, the parts of it that are timed on
+their own (set-up of a new run and of one recycled from an earlier chunk,
+summary, events text) and the store appends of their rows.  The second table is measured ``--repeats`` times, one column each (the
 machine's speed drifts from minute to minute), with the median share.
 Usage: python benchmarks/sweep.py [--workers N] [--repeats N]
 """
@@ -22,18 +22,20 @@ import tempfile
 import time
 from pathlib import Path
 
+import rockslide.sweep.grid as grid
 from rockslide.integrate import hybrid, loop
-from rockslide.integrate.result import Result
+from rockslide.integrate.eventlog import EventLog
 from rockslide.io import RunStore
 from rockslide.sweep import LocalExecutor, SerialExecutor, SweepSpec, axis, frequency_amplitude_map
-from rockslide.sweep.executors import MAX_BATCH
+from rockslide.sweep.executors import MAX_BATCH, Chunked
 from rockslide.sweep.grid import run_points
 
 #: the parts of a run's Python work timed on their own: (name, owner, attribute)
 PARTS = (
-    ("set-up (checks, arrays)", hybrid, "_make_run"),
-    ("summary", Result, "summary"),
-    ("events text", Result, "events_json"),
+    ("set-up, a new run (checks, arrays)", hybrid, "_make_run"),
+    ("set-up, a recycled run", hybrid._Run, "recycle"),
+    ("summary", grid, "summary_of"),
+    ("events text", EventLog, "json"),
 )
 
 
@@ -80,8 +82,7 @@ def overhead(spec, rows, step=3):
                 t0 = time.perf_counter()
                 out = run_points(chunk)
                 t1 = time.perf_counter()
-                for row in out:
-                    store.append(row)
+                store.extend(out)  # (a chunk's rows, written together as a sweep's store does)
                 t2 = time.perf_counter()
                 t_run += t1 - t0
                 t_py += t1 - t0 - (total["loop"] - inside)
@@ -109,7 +110,8 @@ def main():
         with tempfile.TemporaryDirectory() as d:
             store = RunStore(Path(d) / "map", spec.inputs())
             t0 = time.perf_counter()
-            res = frequency_amplitude_map(spec, ex, on_result=store.append)
+            # (each chunk's rows appended together, as rockslide's sweeps store them)
+            res = frequency_amplitude_map(spec, ex, on_result=Chunked(store.append, store.extend))
             dt = time.perf_counter() - t0
             store.close()
         ex.close()

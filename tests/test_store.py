@@ -285,7 +285,10 @@ def test_a_journal_record_that_is_not_a_row_of_plain_values_is_not_read(tmp_path
         pickle.dumps({**base, "x": _Runs(marker)}, protocol=5),  # a function called on reading
         pickle.dumps({**base, "x": np.float64(1)}, protocol=5),  # a class named
         pickle.dumps({**base, "x": [1, 2]}, protocol=5),  # a list: not a value a pickled row holds
-        pickle.dumps([base], protocol=5),  # not a dict
+        pickle.dumps([base, [1, 2]], protocol=5),  # a list of rows with one that is not a dict
+        pickle.dumps((base,), protocol=5),  # rows as a tuple, not the list a record holds
+        pickle.dumps([], protocol=5),  # no rows
+        pickle.dumps([{**base, "x": float("nan")}], protocol=5),  # an undefined number (strict JSON's None)
         # malformed pickles (REDUCE with nothing callable, BUILD on a dict): no error escapes
         b"\x80\x05\x95\x05\x00\x00\x00\x00\x00\x00\x00K\x01)R.",
         b"\x80\x05\x95\x05\x00\x00\x00\x00\x00\x00\x00}}b.",
@@ -330,5 +333,52 @@ def test_a_version_1_store_left_by_a_kill_is_read_and_goes_on_as_this_version(tm
     st = RunStore(path, INPUTS)
     st.append(row(1.0, 3.0))
     st.close()
-    assert not (path / JOURNAL_V1).exists() and json.loads((path / META).read_text())["version"] == VERSION == 2
+    assert not (path / JOURNAL_V1).exists() and json.loads((path / META).read_text())["version"] == VERSION == 3
     assert RunStore.read(path) == [row(1.0, a) for a in (1.0, 2.0, 3.0)]
+
+
+def test_a_version_2_journal_of_a_pickle_per_row_is_read_and_goes_on_as_this_version(tmp_path):
+    # version 2 wrote each row's own pickle; a journal left by a kill is read as it was written
+    path = tmp_path / "s.parquet"
+    path.mkdir()
+    (path / META).write_text(json.dumps({"format": "rockslide-store", "version": 2, "inputs": INPUTS}))
+    records = [_framed(pickle.dumps(row(1.0, a), protocol=5)) for a in (1.0, 2.0)]
+    (path / JOURNAL).write_bytes(b"".join(records) + _framed(pickle.dumps(row(1.0, 3.0), protocol=5))[:-3])
+    assert RunStore.read(path) == [row(1.0, 1.0), row(1.0, 2.0)]
+    st = RunStore(path, INPUTS)
+    st.extend([row(1.0, 3.0), row(1.0, 4.0)])
+    st.close()
+    assert json.loads((path / META).read_text())["version"] == VERSION
+    assert RunStore.read(path) == [row(1.0, a) for a in (1.0, 2.0, 3.0, 4.0)]
+
+
+def test_rows_appended_together_are_one_record_and_a_kill_in_it_loses_only_them(tmp_path):
+    store = RunStore(tmp_path / "s.parquet", INPUTS)
+    try:
+        store.append(row(1.0, 1.0))
+        store.extend([row(1.0, a) for a in (2.0, 3.0, 4.0)])
+        data = (store.path / JOURNAL).read_bytes()
+        kept = list(store._pending)
+    finally:
+        store.close()
+    first = len(_record(row(1.0, 1.0)))
+    n = RECORD_HEAD.unpack_from(data, first)[0]
+    assert len(data) == first + RECORD_HEAD.size + n  # the three rows: one record after the first row's
+    assert read_records(data) == kept == [row(1.0, a) for a in (1.0, 2.0, 3.0, 4.0)]
+    for cut in (first + 1, first + RECORD_HEAD.size + n // 2, len(data) - 1):
+        assert read_records(data[:cut]) == [row(1.0, 1.0)], cut
+
+
+def test_rows_appended_together_keep_their_order_and_each_its_strict_json_where_not_plain(tmp_path):
+    rows = [row(1.0, 1.0), {**row(1.0, 2.0), "x": float("inf")}, row(1.0, 3.0), {**row(1.0, 4.0), "x": np.float64(0.5)},
+            row(1.0, 5.0)]  # fmt: skip
+    store = RunStore(tmp_path / "s.parquet", INPUTS)
+    try:
+        store.extend(rows)
+        read = read_records((store.path / JOURNAL).read_bytes())
+        kept = list(store._pending)
+    finally:
+        store.close()
+    expected = [row(1.0, 1.0), {**row(1.0, 2.0), "x": None}, row(1.0, 3.0), {**row(1.0, 4.0), "x": 0.5}, row(1.0, 5.0)]
+    assert read == kept == expected
+    assert type(read[3]["x"]) is float

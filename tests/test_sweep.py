@@ -126,6 +126,8 @@ def test_a_failed_run_is_recorded_and_the_sweep_goes_on(monkeypatch):
         return real(model, exc, *a, **k)
 
     monkeypatch.setattr(grid, "prepare", flaky)
+    monkeypatch.setattr(grid, "KEPT_RUNS", 0)  # every run prepared (none recycled): each meets flaky
+    monkeypatch.setattr(grid, "_KEPT", {})
     spec = SweepSpec("nozaki2009", False, {}, (0.5,), axis(5.0, 14.0, 3.0, "amplitude"), tol=0.5)
     res = frequency_amplitude_map(spec, SerialExecutor())
     failed = sorted((r for r in res.rows if r["class"] == "failed"), key=lambda r: r["amplitude"])
@@ -392,3 +394,63 @@ def test_a_sweep_row_is_the_summary_of_simulate_with_its_defaults():
         assert row["events"] == res.events_json()
     with pytest.raises(TypeError, match="rtoll"):
         prepare(rs.preset("nozaki2009"), rs.Sine(11.0, 1.2), 1.0, rtoll=1e-9)
+
+
+def test_runs_kept_for_the_next_chunks_give_the_rows_of_runs_prepared_anew(monkeypatch):
+    # a chunk's runs are recycled by the next chunks of the same model and options: their rows
+    # are those of runs prepared for them, whatever ran in the recycled runs before (an
+    # overturning, a log filled several times, another excitation's frequency)
+    import rockslide.sweep.grid as grid
+    from rockslide.integrate import hybrid, loop
+
+    monkeypatch.setattr(hybrid, "LOG_ROWS", loop.LOG_MARGIN + 6)  # (the log fills and is flushed in pauses)
+    points = [(True, 1.2, 11.0), (True, 0.5, 11.0), (False, 1.2, 11.0), (True, 0.3, 25.0), (False, 0.5, 7.0),
+              (True, 1.5, 5.0), (False, 0.9, 30.0), (True, 0.7, 14.0)]  # fmt: skip
+    tasks = [("nozaki2009", slide, {}, f, a, 10.0, "adaptive", None, None, "grid") for slide, f, a in points]
+
+    def rows(chunks):
+        out = [row for chunk in chunks for row in grid.run_points(chunk)]
+        return sorted(({k: v for k, v in r.items() if k != "wall_time"} for r in out), key=lambda r: (r["model_slide"], r["frequency"]))
+
+    monkeypatch.setattr(grid, "_KEPT", {})
+    monkeypatch.setattr(grid, "KEPT_RUNS", 0)
+    fresh = rows([tasks])
+    assert not grid._KEPT.get(("nozaki2009", True, "{}", 10.0, "adaptive", None, None))
+    monkeypatch.setattr(grid, "KEPT_RUNS", 64)
+    first = rows([tasks[:4], tasks[4:]])
+    kept = grid._KEPT[("nozaki2009", True, "{}", 10.0, "adaptive", None, None)]
+    assert len(kept) == 3  # the slide model's runs of the larger chunk, given back
+    again = rows([tasks[::-1], tasks[1::2], tasks[::2]])  # recycled, in other orders
+    assert len(kept) == 5 and len(grid._KEPT[("nozaki2009", False, "{}", 10.0, "adaptive", None, None)]) == 3
+    assert {r["class"] for r in fresh} == {"rest", "rocking", "overturned"} and max(r["n_impacts"] for r in fresh) > 20
+    assert first == fresh
+    assert again == sorted(fresh + fresh, key=lambda r: (r["model_slide"], r["frequency"]))
+
+
+def test_a_run_is_recycled_only_as_a_compiled_run_that_saves_no_states_started_inside_its_tipping_angle():
+    from rockslide.integrate.hybrid import prepare, result_of
+
+    model, sine = rs.preset("nozaki2009"), rs.Sine(11.0, 1.2)
+    run = prepare(model, sine, 2.0, save_dt=-1.0)
+    run.execute()
+    run.recycle(rs.Sine(9.0, 0.8))  # from its start again, under the other excitation
+    assert run.outcome is None and run.exc.amplitude == 9.0 and not run.log_rows
+    run.execute()
+    other = rs.simulate(model, rs.Sine(9.0, 0.8), 2.0, save_dt=-1.0)
+    assert result_of(run).summary() == other.summary()
+    tilted = prepare(model, sine, 2.0, save_dt=-1.0, theta0=0.1, omega0=-0.2)  # (a start of its own, kept)
+    tilted.execute()
+    tilted.recycle(rs.Sine(9.0, 0.8))
+    tilted.execute()
+    assert result_of(tilted).summary() == rs.simulate(model, rs.Sine(9.0, 0.8), 2.0, save_dt=-1.0, theta0=0.1, omega0=-0.2).summary()
+    for other in (
+        prepare(model, sine, 2.0),  # it saves states
+        prepare(model, sine, 2.0, save_dt=-1.0, engine="python"),
+        prepare(model, sine, 2.0, save_dt=-1.0, theta0=0.8, overturned_start=True),  # overturned at t = 0
+    ):
+        assert not other.recyclable()
+        with pytest.raises(ValueError, match="recycle"):
+            other.recycle(sine)
+    record = rs.Record(np.linspace(0.0, 1.0, 201), np.zeros(201))  # sampled: the default method is another
+    with pytest.raises(ValueError, match="default adaptive method"):
+        run.recycle(record)

@@ -18,6 +18,7 @@ from .integrate import NUMERICS, simulate
 from .io import RunStore, make_progress
 from .model import preset
 from .sweep import SweepSpec, axis, frequency_amplitude_maps, key, make_executor
+from .sweep.executors import Chunked
 
 #: the unstated modelling choices compared in Fig. 4
 VARIANTS = {
@@ -38,7 +39,8 @@ def run_stored(
     """
 
     def run_one(executor, caches, on_result, add_total):
-        return [run(executor, caches[0], lambda row: on_result(0, row), add_total)]
+        one = Chunked(lambda row: on_result(0, row), lambda rows: on_result.many([(0, r) for r in rows]))
+        return [run(executor, caches[0], one, add_total)]
 
     return run_stored_many([inputs], [out], key_fields, row_key, run_one, scheduler, workers, overwrite, progress, label)[0]
 
@@ -51,7 +53,9 @@ def run_stored_many(
     ``run(executor, caches, on_result, add_total)`` does the sweeps and
     returns their results; ``caches[i]`` maps the stored rows of sweep
     ``i`` by ``row_key(row)``; ``on_result(i, row)`` stores a new row of
-    sweep ``i``.  One progress bar (``label``) counts the runs of all.
+    sweep ``i`` (a :class:`~rockslide.sweep.executors.Chunked` callback: its
+    ``many`` takes the ``(i, row)`` of a chunk's runs, which the stores
+    write together).  One progress bar (``label``) counts the runs of all.
     """
     progress = progress or make_progress(quiet=True)
     # an executor passed in belongs to the caller (it may serve several sweeps): it is not closed here
@@ -72,10 +76,22 @@ def run_stored_many(
             executor.close()
         raise
 
-    def on_result(i, row):
+    def store_one(i, row):
         if stores[i] is not None:
             stores[i].append(row)
         progress.advance()
+
+    def store_chunk(items):
+        # a chunk's rows complete together: each store writes its share of them at once
+        by_store: dict[int, list] = {}
+        for i, row in items:
+            by_store.setdefault(i, []).append(row)
+        for i, rows in by_store.items():
+            if stores[i] is not None:
+                stores[i].extend(rows)
+        progress.advance(len(items))
+
+    on_result = Chunked(store_one, store_chunk)
 
     executor.start()
     progress.start(label)

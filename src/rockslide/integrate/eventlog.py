@@ -243,3 +243,9 @@ class EventRows:
 
     def log(self) -> EventLog:
         return EventLog(self.rows, KINDS, self.sites)
+
+
+def log_of(events) -> EventLog:
+    """The :class:`EventLog` of a run's events: the compiled loop's :class:`EventRows` as they
+    are, or a list of :class:`Event` written into rows."""
+    return events.log() if isinstance(events, EventRows) else EventLog.of(events)

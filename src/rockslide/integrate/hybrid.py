@@ -42,7 +42,7 @@ from ..errors import ParameterError, check_finite, check_positive
 from ..excitation import as_excitation
 from . import kernel as kn
 from . import loop as lp
-from .eventlog import EventRows
+from .eventlog import EventLog, EventRows, log_of
 from .events import (
     EV_FACE,
     EV_FALL,
@@ -59,7 +59,7 @@ from .events import (
 from .guards import Guard, fixed_steps
 from .loop import STALL_COUNT, STALL_DT, ZENO_COUNT, ZENO_WINDOW
 from .modes import BELOW_BASE, NONE_CONSISTENT, PEN_TOL, ContactState, Inconsistent, ModeChooser, failure_message
-from .result import Event, Result, build_series
+from .result import Event, Result, build_series, summarize
 from .solvers import RK4, Dop853, Dopri5, ExplicitRK
 
 BUF_ROWS = 4096
@@ -79,10 +79,8 @@ ENERGY_TOL = 1e-3
 
 ENGINES = ("compiled", "python")
 
-# a run's arrays start as copies of these (a copy is made in a fraction of the time of a new array)
+# the events a run enables start as a copy of this (a copy is made in a fraction of the time of a new array)
 _ALL_EVENTS = np.ones(NEV, dtype=np.bool_)
-_ALL_SITES = np.ones(NSITE, dtype=np.bool_)
-_NO_EVENTS = np.zeros(NEV, dtype=np.bool_)
 
 
 def _read_only(*arrays):
@@ -96,6 +94,46 @@ _read_only(_SEATED.cs, _SEATED.sig, _SEATED.feat)
 #: the saved states of a run that saved none (a sweep's), read-only
 _NO_ROWS = np.zeros((0, kn.ROW_WIDTH))
 _read_only(_NO_ROWS)
+
+
+#: the arrays a run's loop writes, by dtype, laid out in one block each (see _written_arrays):
+#: (name, shape); the names are the attributes, or the bundles' fields, they become
+_WRITTEN = (
+    (np.float64, (("y_run", NY), ("sig", NSITE), ("anchor", AN_WIDTH), ("stats", kn.NSTATS), ("rec_pos", 2),
+                  ("lg_pos", 1), ("lp", lp.N_LP), ("y_last", NY), ("zt", (NSITE + 1, ZENO_COUNT)), ("fail", 4))),
+    (np.bool_, (("enabled", NEV), ("armed", NEV), ("touch_arm", NSITE))),
+    (np.int64, (("i_break", 1), ("cs", NSITE), ("feat", NSITE), ("zn", NSITE + 1))),
+)  # fmt: skip
+
+
+def _layout(fields) -> tuple[int, tuple[tuple[str, int, int, tuple[int, ...]], ...]]:
+    """A block's size and its views' ``(name, start, end, shape)``."""
+    out, at = [], 0
+    for name, shape in fields:
+        shape = shape if isinstance(shape, tuple) else (shape,)
+        n = math.prod(shape)
+        out.append((name, at, at + n, shape))
+        at += n
+    return at, tuple(out)
+
+
+_WRITTEN_LAYOUT = tuple((dtype, *_layout(fields)) for dtype, fields in _WRITTEN)
+
+
+def _written_arrays() -> tuple[tuple[np.ndarray, ...], dict[str, np.ndarray]]:
+    """A run's written arrays, zeros: its blocks (one per dtype) and their views by name.
+
+    In three blocks so that what a run's start leaves in them is kept, and
+    given again when the run is recycled, in three copies (see
+    :meth:`_Run.recycle`); the views are C-contiguous, as the kernels take them.
+    """
+    blocks, views = [], {}
+    for dtype, size, fields in _WRITTEN_LAYOUT:
+        block = np.zeros(size, dtype=dtype)
+        for name, start, end, shape in fields:
+            views[name] = block[start:end].reshape(shape)
+        blocks.append(block)
+    return tuple(blocks), views
 
 
 def _completed():
@@ -154,6 +192,9 @@ class _Run:
     reference (and the one for an impact law written in Python).
     """
 
+    #: the compiled loop's arguments (see _compiled_bundles)
+    call_args: tuple
+
     def __init__(
         self, model, exc, duration, solver, save_dt, rocking_angle, omega_rest, xtol, engine="compiled", exc_pack=None,
         guard: Guard | None = None,
@@ -162,18 +203,8 @@ class _Run:
         self.engine = engine
         #: a tilt beyond the tipping angle is an overturned start (else refused); its pivot site
         self.overturned_start = overturned_start
-        self.start_beyond: int | None = None
-        self.guard = guard if guard is not None else Guard.make(fixed_steps=fixed_steps(duration, solver.dt))
         self.model = model
-        self.exc = exc
         self.P, self.S = model.pack(rocking_angle)
-        # (a callable excitation is sampled when packed: simulate packs it once)
-        self.exc_pack = exc.pack(duration) if exc_pack is None else exc_pack
-        self.ekind, self.epar, self.etab, exc_step, self.breaks = self.exc_pack
-        self.i_break = np.zeros(1, dtype=np.int64)
-        if not solver.adaptive and solver.dt > exc_step:
-            # a fixed step must resolve the excitation as the adaptive one does
-            raise ParameterError("dt", solver.dt, f"a fixed step of at most {exc_step:.4g} s (1/16 of the excitation's period)")
         if save_dt > 0.0 and duration / save_dt > MAX_SAVED_ROWS:
             lo = duration / MAX_SAVED_ROWS
             raise ParameterError(
@@ -186,42 +217,102 @@ class _Run:
             lo = solver.dt * 2.0 / BUF_ROWS
             raise ParameterError("save_dt", save_dt, f"0 (every step), a spacing of at least {lo:.3g} s, or < 0 (none)")
         self.solver = solver
-        self.ctl = solver.control(exc_step)
-        self.ctl.budget[0] = self.guard.step_budget(0.0)
         self.tab = solver.tableau()
-        self.frc = kn.Forcing(self.ekind, self.epar, self.etab, self.breaks, self.i_break)
         self.duration = duration
         self.save_dt = save_dt
         self.omega_rest = omega_rest
         self.xtol = xtol
-        self.enabled = _ALL_EVENTS.copy()
-        if not model.slide:
-            self.enabled[EV_FRIC : EV_FRIC + NSITE] = False
-            self.enabled[EV_SEAT_SLIP] = False
         self.fall = model.overturn == "fall"
+        #: the events a run starts with enabled (read-only; each run enables and disables a copy)
+        self.enabled0 = _ALL_EVENTS.copy()
+        if not model.slide:
+            self.enabled0[EV_FRIC : EV_FRIC + NSITE] = False
+            self.enabled0[EV_SEAT_SLIP] = False
         if not self.fall:
-            self.enabled[EV_FALL] = False
-        self.bilateral_pulled = False
+            self.enabled0[EV_FALL] = False
+        _read_only(self.enabled0)
+        self.guard = guard if guard is not None else Guard.make(fixed_steps=fixed_steps(duration, solver.dt))
+        self._excite(exc, exc.pack(duration) if exc_pack is None else exc_pack)
+        self.blocks, self.written = _written_arrays()
+        w = self.written
+        self.i_break = w["i_break"]
+        self.frc = kn.Forcing(self.ekind, self.epar, self.etab, self.breaks, self.i_break)
+        self.enabled = w["enabled"]
+        self.enabled[:] = self.enabled0
         #: per site: arm its gap event at once when a state starts with it touching
-        self.touch_arm = _ALL_SITES.copy()
-        self.events: list[Event] = []
-        #: the compiled loop's event rows (columns ``loop.LG_*``), in the order logged
-        self.log_rows: list[np.ndarray] = []
-        self.rows: list[np.ndarray] = []
-        self.stats = np.zeros(kn.NSTATS)
+        self.touch_arm = w["touch_arm"]
+        self.touch_arm[:] = True
+        self.stats = w["stats"]
         # a run that saves no states (a sweep's summary-only run) needs no buffer
         # (the compiled loop keeps ROWS_RESERVED rows from advance)
         rows = BUF_ROWS if save_dt >= 0 else 1 + lp.ROWS_RESERVED
-        self.rec = kn.Recorder(np.zeros((rows, kn.ROW_WIDTH)), save_dt, self.stats, np.zeros(2))
+        self.rec = kn.Recorder(np.zeros((rows, kn.ROW_WIDTH)), save_dt, self.stats, w["rec_pos"])
         # advance sees the same rows less ROWS_RESERVED, in both loops (the compiled one saves
         # two rows at a switch; with save_dt > 0 the steps depend on the rows)
         self.rec_step = kn.Recorder(self.rec.buf[: rows - lp.ROWS_RESERVED], save_dt, self.stats, self.rec.pos)
         self.stats[kn.ST_PEN] = self.stats[kn.ST_PULL] = self.stats[kn.ST_CONE] = -math.inf
         self.stats[kn.ST_T_PULLED] = math.nan
+        self._clear()
+
+    def _excite(self, exc, exc_pack):
+        """The run's excitation (``exc_pack``: its ``pack``) and what depends on it: the step control."""
+        self.exc = exc
+        # (a callable excitation is sampled when packed: simulate packs it once)
+        self.exc_pack = exc_pack
+        self.ekind, self.epar, self.etab, exc_step, self.breaks = exc_pack
+        solver = self.solver
+        if not solver.adaptive and solver.dt > exc_step:
+            # a fixed step must resolve the excitation as the adaptive one does
+            raise ParameterError("dt", solver.dt, f"a fixed step of at most {exc_step:.4g} s (1/16 of the excitation's period)")
+        self.ctl = solver.control(exc_step)
+        self.ctl.budget[0] = self.guard.step_budget(0.0)
+
+    def _clear(self):
+        """The run's records, empty: what its loop logs besides its arrays."""
+        self.start_beyond: int | None = None
+        self.bilateral_pulled = False
+        self.events: list[Event] = []
+        #: the compiled loop's event rows (columns ``loop.LG_*``), in the order logged
+        self.log_rows: list[np.ndarray] = []
+        self.rows: list[np.ndarray] = []
         self.t_first_negative_lam_n: float | None = None
         self.t_static_limit: float | None = None
         self.impact_times: list[float] = []
         self.site_impacts: list[list[float]] = [[] for _ in range(NSITE)]
+
+    def recyclable(self) -> bool:
+        """Whether :meth:`recycle` can run this run again."""
+        return "_initial" in self.__dict__
+
+    def recycle(self, exc) -> None:
+        """This run once more from its start, under the excitation ``exc`` (its model and options
+        as they were): what a sweep does with a chunk's runs for the next chunk's.
+
+        A compiled run that started inside its tipping angle and was not
+        asked to save states (checked: else :class:`ValueError`); its arrays
+        get what its start gave them again (kept then, ``_initial``), the
+        rest of what depends on the excitation is made anew.  The same results
+        as a run prepared for ``exc``.
+        """
+        if not self.recyclable():
+            raise ValueError("recycle: a compiled run that saves no states, started inside its tipping angle (see prepare)")
+        initial = self._initial
+        exc_pack = exc.pack(self.duration)
+        if _adaptive_for(exc_pack.breaks, self.duration) is not _adaptive_for(self.breaks, self.duration):
+            # (the default adaptive method depends on the excitation's breakpoints)
+            raise ValueError("recycle: an excitation whose default adaptive method differs needs a run of its own (prepare)")
+        self.__dict__.pop("chooser", None)  # (made of the excitation, when read)
+        self._excite(exc, exc_pack)
+        self.frc = kn.Forcing(self.ekind, self.epar, self.etab, self.breaks, self.i_break)
+        self._clear()
+        for b, b0 in zip(self.blocks, initial, strict=True):
+            np.copyto(b, b0)
+        self.t_now = 0.0
+        self.outcome = None
+        self._loop_end = None
+        self.y_last = self.y0
+        args = self.call_args
+        self.call_args = (*args[:4], tuple(self.frc), args[5], tuple(self.ctl), *args[7:])
 
     @cached_property
     def anchor(self) -> np.ndarray:
@@ -416,16 +507,19 @@ class _Run:
     def _compiled_bundles(self, y, st: ContactState):
         """The compiled loop's bundles for a start at ``(y, st)``."""
         self.settings = _settings(self)
-        self.con = kn.Contact(
-            st.cs.copy(), st.sig.copy(), st.feat.copy(), self.enabled, _NO_EVENTS.copy(), self.touch_arm, np.zeros(AN_WIDTH)
-        )  # fmt: skip
-        self.lg = lp.Log(np.empty((LOG_ROWS, lp.LG_WIDTH)), np.zeros(1))  # (each row is written whole by _log)
-        lps = np.zeros(lp.N_LP)
+        w = self.written
+        cs, sig, feat = w["cs"], w["sig"], w["feat"]
+        cs[:], sig[:], feat[:] = st.cs, st.sig, st.feat
+        self.con = kn.Contact(cs, sig, feat, self.enabled, w["armed"], self.touch_arm, w["anchor"])
+        self.lg = lp.Log(np.empty((LOG_ROWS, lp.LG_WIDTH)), w["lg_pos"])  # (each row is written whole by _log)
+        lps = w["lp"]
         lps[lp.LP_LAST_SWITCH] = -1.0
         lps[lp.LP_T_NEG_LAMN] = lps[lp.LP_T_STATIC] = math.nan
         lps[lp.LP_EVENT_BUDGET] = self.guard.event_budget(0.0)
-        self.pr = lp.Progress(lps, y.copy(), np.zeros((NSITE + 1, ZENO_COUNT)), np.zeros(NSITE + 1, dtype=np.int64), np.zeros(4))
-        self.y_run = y.copy()
+        self.pr = lp.Progress(lps, w["y_last"], w["zt"], w["zn"], w["fail"])
+        self.pr.y_last[:] = y
+        self.y_run = w["y_run"]
+        self.y_run[:] = y
         # the bundles as plain tuples: Numba's dispatcher reads their types in a third of a
         # named tuple's time (see loop.run_hybrid). They hold the bundles' arrays, so from
         # here on the bundles are changed in place only, never replaced.
@@ -433,6 +527,10 @@ class _Run:
             self.y_run, tuple(self.con), self.P, self.S, tuple(self.frc), tuple(self.tab), tuple(self.ctl), tuple(self.rec),
             tuple(self.rec_step), tuple(self.settings), tuple(self.lg), tuple(self.pr),
         )  # fmt: skip
+        if self.save_dt < 0:
+            # the arrays the loop writes as they are at the start: what recycle gives them again
+            # (the buffers are written before they are read)
+            self._initial: tuple[np.ndarray, ...] = tuple(b.copy() for b in self.blocks)
 
     def _loop_compiled(self):
         """The compiled loop through its pauses to its end: ``(code, the message of a guard that
@@ -920,16 +1018,17 @@ def prepare(model, excitation, duration, **options) -> _Run:
 _OPTIONS = {name: p.default for name, p in inspect.signature(simulate).parameters.items() if p.kind is p.KEYWORD_ONLY}
 
 
-def result_of(run: _Run) -> Result:
-    """The :class:`Result` of an executed run."""
+def _outcome(run: _Run, who: str) -> tuple[str, str, float]:
+    """An executed run's ``(status, message, t_end)``; refused before it has run."""
     if run.outcome is None:
-        raise RuntimeError("result_of: the run has not been executed (run.execute(), or run.run_loop() then run.finish())")
-    status, message, t_end = run.outcome
-    model = run.model
-    rows = np.vstack(run.rows) if run.rows else _NO_ROWS
-    series = partial(build_series, rows, model, run.P, run.S, run.exc_pack)
+        raise RuntimeError(f"{who}: the run has not been executed (run.execute(), or run.run_loop() then run.finish())")
+    return run.outcome
+
+
+def run_stats(run: _Run) -> dict:
+    """The ``stats`` of an executed run's :class:`Result`: what its statistics slots and its loop recorded."""
     st = run.stats
-    stats = {
+    return {
         "max_abs_theta": st[kn.ST_MAX_THETA],
         "t_max_abs_theta": st[kn.ST_T_MAX_THETA],
         "max_constraint_residual": st[kn.ST_RESIDUAL],
@@ -941,4 +1040,20 @@ def result_of(run: _Run) -> Result:
         "slip_distance": float(run.y_last[ISLIP]),
         "energy_residual": energy_residual(st),
     }
-    return Result(status, message, t_end, series, run.make_events(), stats, model, run.exc, run.solver)
+
+
+def result_of(run: _Run) -> Result:
+    """The :class:`Result` of an executed run."""
+    status, message, t_end = _outcome(run, "result_of")
+    model = run.model
+    rows = np.vstack(run.rows) if run.rows else _NO_ROWS
+    series = partial(build_series, rows, model, run.P, run.S, run.exc_pack)
+    return Result(status, message, t_end, series, run.make_events(), run_stats(run), model, run.exc, run.solver)
+
+
+def summary_of(run: _Run) -> tuple[dict, EventLog]:
+    """An executed run's summary (``result_of(run).summary(events=False)``) and its events' log,
+    without its :class:`Result`: what a sweep's row is read from."""
+    status, message, t_end = _outcome(run, "summary_of")
+    log = log_of(run.make_events())
+    return summarize(status, message, t_end, run_stats(run), log), log

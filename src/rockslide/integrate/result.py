@@ -33,7 +33,7 @@ from ..dynamics.state import (
 )  # fmt: skip
 from ..excitation import exc_eval
 from .eventlog import Event as Event  # (re-exported: the records of Result.events)
-from .eventlog import EventLog, EventRows
+from .eventlog import EventLog, EventRows, log_of
 from .kernel import COL_CS, COL_FEAT, COL_SIG, energy_terms
 
 
@@ -148,7 +148,7 @@ class Result:
     @cached_property
     def event_log(self) -> EventLog:
         """The events as rows of numbers, with the first time and count of each kind and the impacts' energy (what a summary reads)."""
-        return self.make_events.log() if isinstance(self.make_events, EventRows) else EventLog.of(self.events)
+        return log_of(self.make_events if isinstance(self.make_events, EventRows) else self.events)
 
     @cached_property
     def series(self) -> dict:
@@ -187,35 +187,7 @@ class Result:
         """Plain-type dict of the outcome (JSON-ready); keys :data:`SUMMARY_KEYS` and ``events``
         (left out with ``events=False``: a sweep's row keeps them as :meth:`events_json`)."""
         log = self.event_log
-        t_rock = self.t_rock
-        t_ov = self.t_overturn
-        t_slip = self.t_first_slip
-        st = self.stats
-        out = {
-            "status": self.status,
-            "message": self.message,
-            "t_end": float(self.t_end),
-            "rocked": t_rock is not None,
-            "t_rock": t_rock,
-            "overturned": t_ov is not None,
-            "t_overturn": t_ov,
-            "t_static_limit": st.get("t_static_limit"),
-            "max_abs_theta": float(st["max_abs_theta"]),
-            "t_max_abs_theta": float(st["t_max_abs_theta"]),
-            "slipped": t_slip is not None,
-            "t_first_slip": t_slip,
-            "slid_on_both": log.first("sliding") is not None,
-            "slip_distance": float(st["slip_distance"]),
-            "n_impacts": log.count("impact"),
-            "energy_lost_impacts": log.impact_energy(),
-            "energy_residual": float(st["energy_residual"]),
-            "max_constraint_residual": float(st["max_constraint_residual"]),
-            "max_penetration": float(st["max_penetration"]),
-            "t_first_negative_lam_n": st.get("t_first_negative_lam_n"),
-            "n_steps": int(st["n_steps"]),
-            "n_rejected": int(st["n_rejected"]),
-        }
-        assert tuple(out) == SUMMARY_KEYS
+        out = summarize(self.status, self.message, self.t_end, self.stats, log)
         if events:
             out["events"] = log.as_dicts()
         return out
@@ -250,6 +222,43 @@ class Result:
 
         columns = ["t", "kind", "site", "omega_before", "omega_after", "impulse_n", "impulse_t", "energy_lost", "regime"]
         return pd.DataFrame([e.as_dict() for e in self.events], columns=columns)
+
+
+def summarize(status: str, message: str, t_end: float, stats: dict, log: EventLog) -> dict:
+    """The scalar part of :meth:`Result.summary` (keys :data:`SUMMARY_KEYS`): of a run's outcome,
+    its statistics (the ``stats`` of a :class:`Result`) and its events' log.
+
+    Also what a sweep's row holds, read without a :class:`Result` (see
+    :func:`rockslide.integrate.hybrid.summary_of`).
+    """
+    first = log.first
+    t_rock, t_ov, t_slip = first("rocking"), first("overturn"), first("slip-onset")
+    out = {
+        "status": status,
+        "message": message,
+        "t_end": float(t_end),
+        "rocked": t_rock is not None,
+        "t_rock": t_rock,
+        "overturned": t_ov is not None,
+        "t_overturn": t_ov,
+        "t_static_limit": stats.get("t_static_limit"),
+        "max_abs_theta": float(stats["max_abs_theta"]),
+        "t_max_abs_theta": float(stats["t_max_abs_theta"]),
+        "slipped": t_slip is not None,
+        "t_first_slip": t_slip,
+        "slid_on_both": first("sliding") is not None,
+        "slip_distance": float(stats["slip_distance"]),
+        "n_impacts": log.count("impact"),
+        "energy_lost_impacts": log.impact_energy(),
+        "energy_residual": float(stats["energy_residual"]),
+        "max_constraint_residual": float(stats["max_constraint_residual"]),
+        "max_penetration": float(stats["max_penetration"]),
+        "t_first_negative_lam_n": stats.get("t_first_negative_lam_n"),
+        "n_steps": int(stats["n_steps"]),
+        "n_rejected": int(stats["n_rejected"]),
+    }
+    assert tuple(out) == SUMMARY_KEYS
+    return out
 
 
 #: the scalar keys of :meth:`Result.summary` (also the columns of a sweep's rows)

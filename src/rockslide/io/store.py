@@ -10,17 +10,21 @@ sweep ends.  A run is therefore on disk as soon as it completes; a record
 cut short by a kill, or damaged, is skipped (the reader finds the next
 whole record after it).
 
-A record is its payload's length and CRC-32, then the payload: the row's
-pickle where the row holds only text, integers, booleans, ``None`` and
-finite floats (a sweep's rows), else the row as strict JSON (NumPy scalars
-as Python numbers, undefined numbers as ``None``).  A pickle is read by
-an unpickler that names no class or function (and, where ``copyreg``
-extension codes are registered, only if made of the opcodes of such a dict
-alone), and kept only if it is such a row: a journal cannot make the
-reader call anything.  Pickle rather than JSON for the common
-rows: a sweep appends tens of thousands, and JSON-encoding one took several
-times as long.  A store of version 1 kept its journal as JSON lines
-(``_journal.jsonl``): one left by a killed sweep is read as well.
+A record is its payload's length and CRC-32, then the payload: the pickle
+of a list of the rows that were appended together (the runs of a chunk,
+which complete together) and hold only text, integers, booleans, ``None``
+and finite floats (a sweep's rows), else a row as strict JSON (NumPy
+scalars as Python numbers, undefined numbers as ``None``).  A pickle is
+read by an unpickler that names no class or function (and, where
+``copyreg`` extension codes are registered, only if made of the opcodes of
+such a list of dicts alone), and kept only if it is such rows: a journal
+cannot make the reader call anything.  Pickle rather than JSON for the
+common rows: a sweep appends tens of thousands, and JSON-encoding one took
+several times as long; a list of them, whose column names the pickle
+writes once, in a third of the time of a pickle each.  A store of version
+2 kept a pickle of one row per record, and one of version 1 its journal
+as JSON lines (``_journal.jsonl``): one left by a killed sweep is read as
+well.
 
 ``_sweep.json`` records the store's format version and the inputs, so that
 a restart with the same inputs resumes and one with other inputs is
@@ -44,6 +48,7 @@ import shutil
 import struct
 import time
 import zlib
+from itertools import chain
 from pathlib import Path
 from typing import BinaryIO
 
@@ -67,7 +72,7 @@ SYNC_EVERY = 1.0
 FOLD_EVERY = 30.0
 LOCK = "_lock"
 FORMAT = "rockslide-store"
-VERSION = 2
+VERSION = 3
 
 
 def read_meta(path: Path, option: str = "--out") -> dict | None:
@@ -117,28 +122,71 @@ def _plain(row: dict) -> bool:
     return True
 
 
+_PLAIN_TYPES = frozenset({str, int, bool, float, type(None)})
+_is_float = float.__instancecheck__
+
+
+def _all_plain(rows: list[dict]) -> bool:
+    """Whether every row is :func:`_plain`, found for all of them together (a few times faster
+    than row by row: the types of all values in one pass, the floats finite if their sum is)."""
+    values = list(chain.from_iterable(row.values() for row in rows))
+    return (
+        _PLAIN_TYPES.issuperset(map(type, values))
+        and all(type(k) is str for k in chain.from_iterable(rows))
+        and math.isfinite(sum(filter(_is_float, values)))
+    )
+
+
 #: the pickle protocol of the journal's rows (fixed: a store written by a newer
 #: Python is read by an older one)
 PICKLE_PROTOCOL = 5
 #: how a record's payload begins: a pickle of this protocol, or JSON
 _PICKLE_START, _JSON_START = b"\x80\x05", b'{"'
-#: the opcodes of the pickle of a dict of text, integers, floats, booleans and None
+#: the opcodes of the pickle of a list of dicts (or a dict) of text, integers, floats, booleans and None
 _ROW_OPCODES = frozenset(
-    {"PROTO", "FRAME", "STOP", "EMPTY_DICT", "MARK", "SETITEM", "SETITEMS", "MEMOIZE", "BINGET", "LONG_BINGET",
-     "SHORT_BINUNICODE", "BINUNICODE", "BINUNICODE8", "BINFLOAT", "BININT", "BININT1", "BININT2", "LONG1", "LONG4",
-     "NEWTRUE", "NEWFALSE", "NONE"}
+    {"PROTO", "FRAME", "STOP", "EMPTY_DICT", "EMPTY_LIST", "MARK", "SETITEM", "SETITEMS", "APPEND", "APPENDS",
+     "MEMOIZE", "BINGET", "LONG_BINGET", "SHORT_BINUNICODE", "BINUNICODE", "BINUNICODE8", "BINFLOAT", "BININT",
+     "BININT1", "BININT2", "LONG1", "LONG4", "NEWTRUE", "NEWFALSE", "NONE"}
 )  # fmt: skip
+
+
+def _record(payload: bytes) -> bytes:
+    return RECORD_HEAD.pack(len(payload), zlib.crc32(payload)) + payload
+
+
+def encode_many(rows: list[dict]) -> tuple[bytes, list[dict]]:
+    """Rows as journal records, and the rows as a reader of those records gets them (in order).
+
+    Each run of consecutive plain rows is one record (their list's pickle),
+    each other row a record of its own (its JSON).
+    """
+    if _all_plain(rows):  # (the common case, checked for all rows at once)
+        clean = [dict(row) for row in rows]
+        return _record(pickle.dumps(clean, protocol=PICKLE_PROTOCOL)), clean
+    out: list[bytes] = []
+    clean = []
+    plain: list[dict] = []
+    for row in rows:
+        if _plain(row):
+            plain.append(dict(row))
+            continue
+        if plain:
+            out.append(_record(pickle.dumps(plain, protocol=PICKLE_PROTOCOL)))
+            clean += plain
+            plain = []
+        payload = json.dumps({k: json_safe(v) for k, v in row.items()}).encode()
+        out.append(_record(payload))
+        clean.append(json.loads(payload))
+    if plain:
+        out.append(_record(pickle.dumps(plain, protocol=PICKLE_PROTOCOL)))
+        clean += plain
+    return b"".join(out), clean
 
 
 def encode(row: dict) -> tuple[bytes, dict]:
     """A row as a journal record, and the row as a reader of that record gets it."""
-    if _plain(row):
-        clean = dict(row)
-        payload = pickle.dumps(clean, protocol=PICKLE_PROTOCOL)
-    else:
-        payload = json.dumps({k: json_safe(v) for k, v in row.items()}).encode()
-        clean = json.loads(payload)
-    return RECORD_HEAD.pack(len(payload), zlib.crc32(payload)) + payload, clean
+    rec, clean = encode_many([row])
+    return rec, clean[0]
 
 
 class _NoGlobals(pickle.Unpickler):
@@ -148,8 +196,9 @@ class _NoGlobals(pickle.Unpickler):
         raise pickle.UnpicklingError(f"a journal record naming {module}.{name}")
 
 
-def _decode(payload: bytes) -> dict | None:
-    """The row of a record's payload, or ``None`` if it is not one :func:`encode` writes.
+def _decode(payload: bytes) -> list[dict] | None:
+    """The rows of a record's payload, or ``None`` if it is not one :func:`encode_many` writes
+    (or a store of version 2: the pickle of one row).
 
     A pickle puts something callable within reach only by naming it, which
     ``_NoGlobals`` refuses, or by an extension code of ``copyreg``: where any
@@ -159,15 +208,19 @@ def _decode(payload: bytes) -> dict | None:
     try:
         if payload.startswith(_JSON_START):
             row = json.loads(payload)
-            return row if type(row) is dict else None
+            return [row] if type(row) is dict else None
         if not payload.startswith(_PICKLE_START):
             return None
         if copyreg._extension_registry and any(op.name not in _ROW_OPCODES for op, _, _ in pickletools.genops(payload)):  # type: ignore[attr-defined]
             return None
-        row = _NoGlobals(io.BytesIO(payload)).load()
+        rows = _NoGlobals(io.BytesIO(payload)).load()
     except Exception:  # noqa: BLE001 (any malformed payload is a damaged record)
         return None
-    return row if type(row) is dict and _plain(row) else None
+    if type(rows) is dict:
+        rows = [rows]  # (version 2)
+    if type(rows) is not list or not rows or not all(type(r) is dict and _plain(r) for r in rows):
+        return None
+    return rows
 
 
 def read_records(data: bytes) -> list[dict]:
@@ -184,13 +237,13 @@ def read_records(data: bytes) -> list[dict]:
     while pos + head <= len(data):
         n, crc = RECORD_HEAD.unpack_from(data, pos)
         end = pos + head + n
-        row = None
+        got = None
         if n and end <= len(data):
             payload = data[pos + head : end]
             if zlib.crc32(payload) == crc:
-                row = _decode(payload)
-        if row is not None:
-            rows.append(row)
+                got = _decode(payload)
+        if got is not None:
+            rows += got
             pos = end
             continue
         # the first place after pos where a record's payload may begin
@@ -375,16 +428,22 @@ class RunStore:
         os.replace(tmp, self.path / name)
 
     def append(self, row: dict) -> None:
+        self.extend([row])
+
+    def extend(self, rows: list[dict]) -> None:
+        """Append rows that completed together (a chunk's runs): written in one record, at once."""
+        if not rows:
+            return
         if self._journal is None:
             self._journal = open(self.path / JOURNAL, "ab")
         journal = self._journal
-        # kept as the journal holds it (what a reader of the journal after a kill gets)
-        rec, clean = encode(row)
+        # kept as the journal holds them (what a reader of the journal after a kill gets)
+        rec, clean = encode_many(rows)
         journal.write(rec)
         journal.flush()
-        self._pending.append(clean)
+        self._pending += clean
         if self._rows is not None:
-            self._rows.append(clean)
+            self._rows += clean
         if time.monotonic() - self._last_sync > SYNC_EVERY:
             os.fsync(journal.fileno())
             self._last_sync = time.monotonic()

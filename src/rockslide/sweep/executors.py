@@ -1,8 +1,10 @@
 """Where the runs of a sweep execute: one process, local cores, or Dask.
 
 An executor has one method, ``map_unordered(fn, tasks)``, yielding
-``fn(task)`` for every task as the runs complete (in any order).  Runs are
-deterministic, so every executor gives the same rows.
+``fn(task)`` for every task as the runs complete (in any order); the
+executors here also have ``map_chunks(fn, tasks)``, yielding the results of
+each chunk of tasks together, as it completes (see :func:`chunks_of`).
+Runs are deterministic, so every executor gives the same rows.
 
 Faults: a local worker process that dies is replaced and its runs are run
 again (up to ``MAX_POOL_LOSSES`` losses in a sweep); the workers end with
@@ -24,7 +26,7 @@ import sys
 import threading
 import time
 from collections import deque
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from concurrent.futures import FIRST_COMPLETED, CancelledError, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from typing import NamedTuple
@@ -57,6 +59,26 @@ class Chunked(NamedTuple):
         return self.one(task)
 
 
+def chunks_of(executor, fn, tasks):
+    """``fn(task)`` for every task, by chunks as they complete (lists): the executor's ``map_chunks``,
+    or its ``map_unordered`` one result at a time."""
+    if hasattr(executor, "map_chunks"):
+        yield from executor.map_chunks(fn, tasks)
+    else:
+        for result in executor.map_unordered(fn, tasks):
+            yield [result]
+
+
+class _ByChunks:
+    """``map_unordered`` of an executor's ``map_chunks``."""
+
+    map_chunks: Callable[..., Iterator[list]]
+
+    def map_unordered(self, fn, tasks):
+        for results in self.map_chunks(fn, tasks):
+            yield from results
+
+
 def run_batch(fn, chunk: list) -> list:
     """``[fn(task) for task in chunk]``, by ``fn.many`` for a :class:`Chunked` ``fn`` (top level, so
     that any executor can ship it)."""
@@ -71,7 +93,7 @@ def run_batch(fn, chunk: list) -> list:
 SERIAL_CHUNK_SECONDS = 0.1
 
 
-class SerialExecutor:
+class SerialExecutor(_ByChunks):
     """Every run in this process, one chunk after the other (see :data:`SERIAL_CHUNK_SECONDS`)."""
 
     name = "serial"
@@ -79,7 +101,7 @@ class SerialExecutor:
     def start(self):
         pass
 
-    def map_unordered(self, fn, tasks):
+    def map_chunks(self, fn, tasks):
         tasks = list(tasks)
         i, size = 0, 1
         while i < len(tasks):
@@ -88,7 +110,7 @@ class SerialExecutor:
             t0 = time.perf_counter()
             results = run_batch(fn, chunk)
             per_task = (time.perf_counter() - t0) / len(chunk)
-            yield from results
+            yield results
             # as many runs as take SERIAL_CHUNK_SECONDS, at most twice as many as this chunk's
             fit = int(SERIAL_CHUNK_SECONDS / per_task) if per_task > 0 else MAX_BATCH
             size = max(1, min(MAX_BATCH, 2 * len(chunk), fit))
@@ -142,7 +164,7 @@ def _worker_init(warm: bool):
         _warm()
 
 
-class LocalExecutor:
+class LocalExecutor(_ByChunks):
     """A pool of worker processes on this machine (default: all cores)."""
 
     name = "local"
@@ -173,7 +195,7 @@ class LocalExecutor:
                     self._pool.submit(os.getpid).result()
         return self._pool
 
-    def map_unordered(self, fn, tasks):
+    def map_chunks(self, fn, tasks):
         tasks = list(tasks)
         if not tasks:
             return
@@ -204,7 +226,7 @@ class LocalExecutor:
                         broken = True
                         queue.appendleft(i)
                         continue
-                    yield from rows
+                    yield rows
             if broken:
                 losses += 1
                 self.close(abort=True)
@@ -227,7 +249,7 @@ class LocalExecutor:
             pool.shutdown(wait=not abort, cancel_futures=True)
 
 
-class DaskExecutor:
+class DaskExecutor(_ByChunks):
     """Runs on an existing Dask distributed cluster (a Client or its address)."""
 
     name = "dask"
@@ -279,7 +301,7 @@ class DaskExecutor:
         except (OSError, TimeoutError, RuntimeError):
             return None
 
-    def map_unordered(self, fn, tasks):
+    def map_chunks(self, fn, tasks):
         from distributed import wait as dask_wait
 
         tasks = list(tasks)
@@ -309,7 +331,7 @@ class DaskExecutor:
                         "the Dask scheduler was lost; the finished runs are kept; run the same command again to resume"
                     ) from None
                 for fut, rows in results:
-                    yield from rows
+                    yield rows
                     fut.release()
                 now = time.monotonic()
                 if results or self._threads():
@@ -342,7 +364,8 @@ def make_executor(scheduler=None, workers: int | None = None, timeout: float | N
 
 
 def run_missing(tasks, task_key, fn, executor, cache=None, on_result=None, add_total=None) -> list:
-    """Rows of every task: those whose ``task_key(task)`` is in ``cache`` reused, the others run by ``fn``."""
+    """Rows of every task: those whose ``task_key(task)`` is in ``cache`` reused, the others run by ``fn``
+    (``on_result(row)`` as each completes, or a chunk's rows together to a :class:`Chunked` one's ``many``)."""
     cache = cache or {}
     rows, todo = [], []
     for task in tasks:
@@ -353,8 +376,11 @@ def run_missing(tasks, task_key, fn, executor, cache=None, on_result=None, add_t
             todo.append(task)
     if add_total is not None:
         add_total(len(todo))
-    for row in executor.map_unordered(fn, todo):
-        rows.append(row)
-        if on_result is not None:
-            on_result(row)
+    for done in chunks_of(executor, fn, todo):
+        rows += done
+        if isinstance(on_result, Chunked):
+            on_result.many(done)
+        elif on_result is not None:
+            for row in done:
+                on_result(row)
     return rows

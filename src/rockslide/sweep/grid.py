@@ -24,7 +24,7 @@ import numpy as np
 from .._version import __version__
 from ..errors import ParameterError, check_positive
 from ..excitation import Sine
-from ..integrate.hybrid import prepare, result_of
+from ..integrate.hybrid import prepare, summary_of
 from ..integrate.result import SUMMARY_KEYS
 
 CLASSES = ("rest", "rocking", "overturned")
@@ -128,6 +128,24 @@ def _failed(row: dict, exc: Exception) -> None:
     row["class"] = "failed"
 
 
+#: runs kept by this process for the chunks to come, per model and options (see :func:`run_points`)
+_KEPT: dict = {}
+#: models and options whose runs are kept at most (the oldest go first), and runs kept for each
+KEPT_OPTIONS = 8
+KEPT_RUNS = 64
+
+
+def _kept(options: tuple) -> list:
+    """The runs this process keeps for ``options``: taken (``pop``) while a chunk uses them and
+    given back after it, so that chunks run at once (in threads) never share one."""
+    runs = _KEPT.get(options)
+    if runs is None:
+        if len(_KEPT) >= KEPT_OPTIONS:
+            del _KEPT[next(iter(_KEPT))]
+        runs = _KEPT[options] = []
+    return runs
+
+
 def run_points(tasks: list) -> list[dict]:
     """The rows of :func:`run_point` for a chunk of tasks, in order, made in three phases.
 
@@ -137,18 +155,35 @@ def run_points(tasks: list) -> list[dict]:
     which a compiled run between two would have taken (the Python work of
     a sweep's run is about a third less).  A row's ``wall_time`` adds up
     its own parts of the three phases.
+
+    The runs of a chunk are kept for the next chunks of the same model and
+    options, which run them again under their excitations
+    (:meth:`~rockslide.integrate.hybrid._Run.recycle`: the same results as
+    runs prepared anew, without making their arrays again).
     """
     rows: list[dict] = []
     runs: list = []  # each run prepared, or the exception that ended it
     times: list[float] = []
+    taken: list[tuple] = []  # (options, run) of the kept runs this chunk uses, given back at its end
     for task in tasks:
         name, slide, overrides, f, a, duration, method, rtol, dt, kind = task
         row = {"frequency": f, "amplitude": a, "kind": kind}
         t0 = time.perf_counter()
         try:
-            model, columns = _model_of(name, slide, _overrides_key(overrides))
+            options = (name, slide, _overrides_key(overrides), duration, method, rtol, dt)
+            model, columns = _model_of(*options[:3])
             row.update(columns)
-            runs.append(prepare(model, Sine(a, f), duration, method=method, rtol=rtol, dt=dt, save_dt=-1.0))
+            exc = Sine(a, f)
+            try:
+                run = _kept(options).pop()
+            except IndexError:
+                run = None
+            if run is not None:
+                run.recycle(exc)
+            else:
+                run = prepare(model, exc, duration, method=method, rtol=rtol, dt=dt, save_dt=-1.0)
+            taken.append((options, run))
+            runs.append(run)
         except Exception as exc:  # a failed run is recorded, never stops a sweep
             runs.append(exc)
         rows.append(row)
@@ -168,16 +203,22 @@ def run_points(tasks: list) -> list[dict]:
         else:
             try:
                 run.finish()
-                res = result_of(run)
-                s = res.summary(events=False)  # (its keys are SUMMARY_KEYS)
+                s, log = summary_of(run)  # (its keys are SUMMARY_KEYS)
                 row.update(s)
-                row["events"] = res.events_json()
+                row["events"] = log.json()
                 row["class"] = classify(s)
             except Exception as exc:  # (as above)
                 _failed(row, exc)
         duration, method, rtol, dt = task[5:9]
         row.update({"duration": duration, "method": method, "rtol": rtol, "dt": dt, "version": __version__})
         row["wall_time"] = t + time.perf_counter() - t0
+    # given back: the runs that ran as runs do (not one an unexpected error stopped), started
+    # inside their tipping angle (see _Run.recycle)
+    done = {id(run) for run in runs if not isinstance(run, Exception)}
+    for options, run in taken:
+        kept = _kept(options)
+        if len(kept) < KEPT_RUNS and id(run) in done and run.recyclable():
+            kept.append(run)
     return rows
 
 
@@ -302,12 +343,25 @@ def frequency_amplitude_map(spec: SweepSpec, executor=None, cache: dict | None =
     ``executor``: an object with ``map_unordered(fn, tasks)`` (default: one
     process).  ``cache``: rows already done, by :func:`key`; they are not run
     again (the new rows are added to it).  ``on_result(row)`` is called as
-    each new run completes and ``on_total(n)`` when ``n`` more runs are
-    scheduled.
+    each new run completes (a :class:`~rockslide.sweep.executors.Chunked`
+    one's ``many(rows)`` with a chunk's rows together) and ``on_total(n)``
+    when ``n`` more runs are scheduled.
     """
     caches = None if cache is None else [cache]
-    each = None if on_result is None else (lambda _, row: on_result(row))
+    each = None if on_result is None else _of_map_zero(on_result)
     return frequency_amplitude_maps([spec], executor, caches, each, on_total)[0]
+
+
+def _of_map_zero(on_result):
+    """``on_result(row)`` (or a :class:`Chunked` one) as the callback of the rows of map 0 of several."""
+    from .executors import Chunked
+
+    def one(_, row):
+        on_result(row)
+
+    if isinstance(on_result, Chunked):
+        return Chunked(one, lambda items: on_result.many([row for _, row in items]))
+    return one
 
 
 def run_indexed(item: tuple) -> tuple:
@@ -326,12 +380,14 @@ def frequency_amplitude_maps(specs, executor=None, caches=None, on_result=None, 
     """Run (or complete) several maps together; returns their :class:`MapResult` in order.
 
     As :func:`frequency_amplitude_map`, with one cache per map (``caches``)
-    and ``on_result(i, row)`` for a new run of map ``i``.  The runs of all
+    and ``on_result(i, row)`` for a new run of map ``i`` (a
+    :class:`~rockslide.sweep.executors.Chunked` one gets the ``(i, row)`` of
+    a chunk's runs together, in its ``many``).  The runs of all
     the maps go to the executor in two rounds, the grids and then the
     threshold scans: the workers stay busy from one map to the next (a
     round waits for its last run).
     """
-    from .executors import Chunked, SerialExecutor
+    from .executors import Chunked, SerialExecutor, chunks_of
 
     specs = list(specs)
     executor = executor or SerialExecutor()
@@ -349,10 +405,14 @@ def frequency_amplitude_maps(specs, executor=None, caches=None, on_result=None, 
                     todo.append((i, spec.task(k[0], k[1], kind)))
         if on_total and todo:
             on_total(len(todo))
-        for i, row in executor.map_unordered(Chunked(run_indexed, run_indexed_many), todo):
-            caches[i][key(row["frequency"], row["amplitude"])] = row
-            if on_result:
-                on_result(i, row)
+        for done in chunks_of(executor, Chunked(run_indexed, run_indexed_many), todo):
+            for i, row in done:
+                caches[i][key(row["frequency"], row["amplitude"])] = row
+            if isinstance(on_result, Chunked):
+                on_result.many(done)  # (a chunk's rows together: a store writes them at once)
+            elif on_result:
+                for i, row in done:
+                    on_result(i, row)
 
     run([[(f, a, "grid") for f in spec.frequencies for a in spec.amplitudes] for spec in specs])
     plans = [_scan_plan(spec, cache) for spec, cache in zip(specs, caches, strict=True)]
