@@ -274,10 +274,15 @@ def _result_with(events):
 def test_events_text_of_a_row_is_what_json_writes(entries):
     """A sweep row's events text, made from a pattern per kind and site, is json.dumps's text to the byte
     (quotes, backslashes, % and non-ASCII in the names; negative zero, subnormal, large and non-finite times)."""
+    from rockslide.integrate.eventlog import EventLog
     from rockslide.integrate.result import Event
 
-    r = _result_with([Event(t, kind, site) for t, kind, site in entries])
-    assert r.events_json() == json.dumps([{"t": t, "kind": kind, "site": site} for t, kind, site in entries])
+    events = [Event(t, kind, site) for t, kind, site in entries]
+    expected = json.dumps([{"t": t, "kind": kind, "site": site} for t, kind, site in entries])
+    assert _result_with(events).events_json() == expected
+    # a sweep's row: the text made in the log's digest call
+    with_text = EventLog.of(events, text=True)
+    assert with_text.json() == expected and np.array_equal(with_text._found, EventLog.of(events)._found, equal_nan=True)
 
 
 @settings(max_examples=200, deadline=None)

@@ -141,18 +141,42 @@ def _events_text(rows, codes, tails, offsets, out):
     return pos + 1
 
 
+@njit("UniTuple(i8, 2)(f8[:, ::1], i8, f8[::1], i8[::1], u1[::1], i8[::1], u1[::1])", cache=True, _nrt=False)
+def _digest_text(rows, n_sites, out, codes, tails, offsets, text):
+    """:func:`_digest` of ``rows``, then their :func:`_events_text` into ``text`` if every time is
+    finite: ``(the digest's bad row or -1, the text's length or -1)`` (one call for a sweep's row)."""
+    bad = _digest(rows, n_sites, out, codes)
+    if bad >= 0 or out[out.shape[0] - 1] != 1.0:
+        return bad, -1
+    return bad, _events_text(rows, codes, tails, offsets, text)
+
+
+def _text_buffer(n_rows: int, longest: int) -> np.ndarray:
+    """Room for the events text of ``n_rows`` events whose longest tail is ``longest`` bytes."""
+    return np.empty(2 + n_rows * (_HEAD.shape[0] + TEXT_WIDTH + longest + 2), dtype=np.uint8)
+
+
 class EventLog:
     """The events as rows of numbers (columns ``loop.LG_*``) with the names their kinds and sites index
     (``kinds`` starts with ``loop.KINDS``; ``sites`` ends with ``None``, the body), and what a summary
-    reads of them, found in one compiled pass (:func:`_digest`) when the log is made."""
+    reads of them, found in one compiled pass (:func:`_digest`) when the log is made; with ``text``,
+    the events text as well (:meth:`json`, in the same call)."""
 
-    def __init__(self, rows: np.ndarray, kinds: tuple, sites: tuple):
+    def __init__(self, rows: np.ndarray, kinds: tuple, sites: tuple, text: bool = False):
         # (the compiled loop's rows as they are; other arrays as the kernels take them)
         rows = np.ascontiguousarray(rows, dtype=float)
         self.rows, self.kinds, self.sites = rows, kinds, sites
         out = np.empty(2 * len(kinds) + 2)
         self._codes = np.empty(rows.shape[0], dtype=np.int64)
-        bad = _digest(rows, len(sites) - 1, out, self._codes)
+        self._text: str | None = None
+        if text:
+            tails, offsets, longest = _tails(kinds, sites)
+            buf = _text_buffer(rows.shape[0], longest)
+            bad, n = _digest_text(rows, len(sites) - 1, out, self._codes, tails, offsets, buf)
+            if n >= 0:
+                self._text = buf[:n].tobytes().decode("ascii")
+        else:
+            bad = _digest(rows, len(sites) - 1, out, self._codes)
         if bad >= 0:
             kind, site = rows[bad, LG_KIND], rows[bad, LG_SITE]
             raise ValueError(
@@ -163,7 +187,7 @@ class EventLog:
         self._index = _KIND_INDEX if kinds is KINDS else {k: i for i, k in enumerate(kinds)}
 
     @classmethod
-    def of(cls, events) -> EventLog:
+    def of(cls, events, text: bool = False) -> EventLog:
         """The log of a list of :class:`Event`: their times as floats, kinds beyond ``loop.KINDS``
         and the sites' names indexed in the order they come, and an impact's energy of ``None``
         as 0 (it adds nothing)."""
@@ -175,7 +199,7 @@ class EventLog:
         rows[:, LG_SITE] = [BODY_SITE if e.site is None else sites.setdefault(e.site, len(sites)) for e in events]
         impacts = [r for r, e in enumerate(events) if e.kind == "impact"]
         rows[impacts, LG_LOST] = [0.0 if events[r].energy_lost is None else events[r].energy_lost for r in impacts]
-        return cls(rows, tuple(kinds), (*sites, None))
+        return cls(rows, tuple(kinds), (*sites, None), text)
 
     def first(self, kind: str) -> float | None:
         """The time of the first event of ``kind`` (``None``: none)."""
@@ -204,9 +228,11 @@ class EventLog:
         :func:`~rockslide.integrate.floattext.write_repr` (1e-3 to 2^53 s, and
         zero), leaves the text to ``json.dumps``.
         """
+        if self._text is not None:
+            return self._text
         if self._found[-1] == 1.0:  # (every time finite)
             tails, offsets, longest = _tails(self.kinds, self.sites)
-            out = np.empty(2 + self.rows.shape[0] * (_HEAD.shape[0] + TEXT_WIDTH + longest + 2), dtype=np.uint8)
+            out = _text_buffer(self.rows.shape[0], longest)
             n = _events_text(self.rows, self._codes, tails, offsets, out)
             if n >= 0:
                 return out[:n].tobytes().decode("ascii")
@@ -241,11 +267,11 @@ class EventRows:
                 append(make((t, kind, site, None, None, None, None, None)))
         return events
 
-    def log(self) -> EventLog:
-        return EventLog(self.rows, KINDS, self.sites)
+    def log(self, text: bool = False) -> EventLog:
+        return EventLog(self.rows, KINDS, self.sites, text)
 
 
-def log_of(events) -> EventLog:
+def log_of(events, text: bool = False) -> EventLog:
     """The :class:`EventLog` of a run's events: the compiled loop's :class:`EventRows` as they
-    are, or a list of :class:`Event` written into rows."""
-    return events.log() if isinstance(events, EventRows) else EventLog.of(events)
+    are, or a list of :class:`Event` written into rows (``text``: with the events text)."""
+    return events.log(text) if isinstance(events, EventRows) else EventLog.of(events, text)

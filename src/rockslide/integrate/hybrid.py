@@ -106,13 +106,12 @@ _WRITTEN = (
 )  # fmt: skip
 
 
-def _layout(fields) -> tuple[int, tuple[tuple[str, int, int, tuple[int, ...]], ...]]:
-    """A block's size and its views' ``(name, start, end, shape)``."""
+def _layout(fields) -> tuple[int, tuple[tuple[str, int, int, tuple[int, ...] | None], ...]]:
+    """A block's size and its views' ``(name, start, end, shape)`` (``None``: one dimension)."""
     out, at = [], 0
     for name, shape in fields:
-        shape = shape if isinstance(shape, tuple) else (shape,)
-        n = math.prod(shape)
-        out.append((name, at, at + n, shape))
+        n = math.prod(shape) if isinstance(shape, tuple) else shape
+        out.append((name, at, at + n, shape if isinstance(shape, tuple) else None))
         at += n
     return at, tuple(out)
 
@@ -131,7 +130,7 @@ def _written_arrays() -> tuple[tuple[np.ndarray, ...], dict[str, np.ndarray]]:
     for dtype, size, fields in _WRITTEN_LAYOUT:
         block = np.zeros(size, dtype=dtype)
         for name, start, end, shape in fields:
-            views[name] = block[start:end].reshape(shape)
+            views[name] = block[start:end] if shape is None else block[start:end].reshape(shape)
         blocks.append(block)
     return tuple(blocks), views
 
@@ -204,6 +203,7 @@ class _Run:
         #: a tilt beyond the tipping angle is an overturned start (else refused); its pivot site
         self.overturned_start = overturned_start
         self.model = model
+        self.site_names = tuple(site.name for site in model.sites)
         self.P, self.S = model.pack(rocking_angle)
         if save_dt > 0.0 and duration / save_dt > MAX_SAVED_ROWS:
             lo = duration / MAX_SAVED_ROWS
@@ -601,7 +601,7 @@ class _Run:
         if not self.log_rows:
             return self.events
         rows = self.log_rows[0] if len(self.log_rows) == 1 else np.vstack(self.log_rows)
-        return EventRows(rows, tuple(s.name for s in self.model.sites))
+        return EventRows(rows, self.site_names)
 
     # --- the reference loop --------------------------------------------------------
     def _contact(self, st: ContactState, armed):
@@ -1027,7 +1027,7 @@ def _outcome(run: _Run, who: str) -> tuple[str, str, float]:
 
 def run_stats(run: _Run) -> dict:
     """The ``stats`` of an executed run's :class:`Result`: what its statistics slots and its loop recorded."""
-    st = run.stats
+    st = run.stats.tolist()  # (the slots as Python floats, read once)
     return {
         "max_abs_theta": st[kn.ST_MAX_THETA],
         "t_max_abs_theta": st[kn.ST_T_MAX_THETA],
@@ -1036,7 +1036,7 @@ def run_stats(run: _Run) -> dict:
         "n_rejected": st[kn.ST_REJECTED],
         "t_first_negative_lam_n": _first_time(run.t_first_negative_lam_n, st[kn.ST_T_PULLED]),
         "t_static_limit": run.t_static_limit,
-        "max_penetration": max(0.0, float(st[kn.ST_PEN])),
+        "max_penetration": max(0.0, st[kn.ST_PEN]),
         "slip_distance": float(run.y_last[ISLIP]),
         "energy_residual": energy_residual(st),
     }
@@ -1052,8 +1052,8 @@ def result_of(run: _Run) -> Result:
 
 
 def summary_of(run: _Run) -> tuple[dict, EventLog]:
-    """An executed run's summary (``result_of(run).summary(events=False)``) and its events' log,
-    without its :class:`Result`: what a sweep's row is read from."""
+    """An executed run's summary (``result_of(run).summary(events=False)``) and its events' log
+    with their text, without its :class:`Result`: what a sweep's row is read from."""
     status, message, t_end = _outcome(run, "summary_of")
-    log = log_of(run.make_events())
+    log = log_of(run.make_events(), text=True)
     return summarize(status, message, t_end, run_stats(run), log), log
