@@ -25,6 +25,7 @@ from rockslide.sweep import (
     axis,
     classify,
     frequency_amplitude_map,
+    key,
     run_point,
 )
 
@@ -425,6 +426,7 @@ def test_runs_kept_for_the_next_chunks_give_the_rows_of_runs_prepared_anew(monke
     first = rows([tasks[:4], tasks[4:]])
     kept = grid._KEPT[("nozaki2009", True, "{}", 10.0, "adaptive", None, None)]
     assert len(kept) == 3  # the slide model's runs of the larger chunk, given back
+    assert all(not r.log_rows and not r.rows for r in kept)  # (a kept run holds its arrays only)
     again = rows([tasks[::-1], tasks[1::2], tasks[::2]])  # recycled, in other orders
     assert len(kept) == 5 and len(grid._KEPT[("nozaki2009", False, "{}", 10.0, "adaptive", None, None)]) == 3
     assert {r["class"] for r in fresh} == {"rest", "rocking", "overturned"} and max(r["n_impacts"] for r in fresh) > 20
@@ -459,3 +461,28 @@ def test_a_run_is_recycled_only_as_a_compiled_run_that_saves_no_states_started_i
     record = rs.Record(np.linspace(0.0, 1.0, 201), np.zeros(201))  # sampled: the default method is another
     with pytest.raises(ValueError, match="default adaptive method"):
         run.recycle(record)
+    # an excitation the fixed step cannot resolve is refused before anything changes
+    fixed = prepare(model, rs.Sine(20.0, 1.5), 2.0, method="rk4", dt=1e-3, save_dt=-1.0)
+    fixed.execute()
+    before = result_of(fixed).summary()
+    with pytest.raises(rs.ParameterError, match="dt"):
+        fixed.recycle(rs.Sine(5.0, 100.0))
+    assert fixed.exc.frequency == 1.5 and fixed.recyclable() and result_of(fixed).summary() == before
+    fixed.recycle(rs.Sine(5.0, 1.0))
+    fixed.execute()
+    assert result_of(fixed).summary() == rs.simulate(model, rs.Sine(5.0, 1.0), 2.0, method="rk4", dt=1e-3, save_dt=-1.0).summary()
+
+
+def test_a_stored_sweep_takes_rows_one_by_one_as_well_as_a_chunks_together(tmp_path):
+    # run_stored's callback stores a row given by itself (on_result(row)) and a chunk's (its many)
+    from rockslide.study import run_stored
+
+    def run(executor, cache, on_result, add_total):
+        add_total(3)
+        on_result({"frequency": 1.0, "amplitude": 1.0, "x": 1.5})
+        on_result.many([{"frequency": 1.0, "amplitude": a, "x": 2.5} for a in (2.0, 3.0)])
+        return "ran"
+
+    out = tmp_path / "s.parquet"
+    assert run_stored({"s": 1}, out, ("frequency", "amplitude"), lambda r: key(r["frequency"], r["amplitude"]), run, "serial") == "ran"
+    assert RunStore.read(out) == [{"frequency": 1.0, "amplitude": a, "x": x} for a, x in ((1.0, 1.5), (2.0, 2.5), (3.0, 2.5))]

@@ -35,7 +35,9 @@ def run_stored(
 
     ``run(executor, cache, on_result, add_total)`` does the sweep; ``cache``
     maps the stored rows by ``row_key(row)``; ``key_fields``: the columns
-    that identify a run in the store.
+    that identify a run in the store; ``on_result(row)`` stores a row (a
+    :class:`~rockslide.sweep.executors.Chunked` callback: its ``many(rows)``
+    the rows of a chunk together).
     """
 
     def run_one(executor, caches, on_result, add_total):

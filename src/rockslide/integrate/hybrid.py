@@ -232,7 +232,9 @@ class _Run:
             self.enabled0[EV_FALL] = False
         _read_only(self.enabled0)
         self.guard = guard if guard is not None else Guard.make(fixed_steps=fixed_steps(duration, solver.dt))
-        self._excite(exc, exc.pack(duration) if exc_pack is None else exc_pack)
+        exc_pack = exc.pack(duration) if exc_pack is None else exc_pack
+        self._check_excitation(exc_pack)
+        self._excite(exc, exc_pack)
         self.blocks, self.written = _written_arrays()
         w = self.written
         self.i_break = w["i_break"]
@@ -254,17 +256,20 @@ class _Run:
         self.stats[kn.ST_T_PULLED] = math.nan
         self._clear()
 
+    def _check_excitation(self, exc_pack):
+        """Refuse an excitation (its ``pack``) that this run's steps cannot resolve."""
+        solver, exc_step = self.solver, exc_pack[3]  # (its max_step)
+        if not solver.adaptive and solver.dt > exc_step:
+            # a fixed step must resolve the excitation as the adaptive one does
+            raise ParameterError("dt", solver.dt, f"a fixed step of at most {exc_step:.4g} s (1/16 of the excitation's period)")
+
     def _excite(self, exc, exc_pack):
-        """The run's excitation (``exc_pack``: its ``pack``) and what depends on it: the step control."""
+        """The run's excitation (``exc_pack``: its ``pack``, checked) and what depends on it: the step control."""
         self.exc = exc
         # (a callable excitation is sampled when packed: simulate packs it once)
         self.exc_pack = exc_pack
         self.ekind, self.epar, self.etab, exc_step, self.breaks = exc_pack
-        solver = self.solver
-        if not solver.adaptive and solver.dt > exc_step:
-            # a fixed step must resolve the excitation as the adaptive one does
-            raise ParameterError("dt", solver.dt, f"a fixed step of at most {exc_step:.4g} s (1/16 of the excitation's period)")
-        self.ctl = solver.control(exc_step)
+        self.ctl = self.solver.control(exc_step)
         self.ctl.budget[0] = self.guard.step_budget(0.0)
 
     def _clear(self):
@@ -297,22 +302,35 @@ class _Run:
         if not self.recyclable():
             raise ValueError("recycle: a compiled run that saves no states, started inside its tipping angle (see prepare)")
         initial = self._initial
+        # (checked before anything changes: a refused excitation leaves the run as it was)
         exc_pack = exc.pack(self.duration)
         if _adaptive_for(exc_pack.breaks, self.duration) is not _adaptive_for(self.breaks, self.duration):
             # (the default adaptive method depends on the excitation's breakpoints)
             raise ValueError("recycle: an excitation whose default adaptive method differs needs a run of its own (prepare)")
-        self.__dict__.pop("chooser", None)  # (made of the excitation, when read)
-        self._excite(exc, exc_pack)
-        self.frc = kn.Forcing(self.ekind, self.epar, self.etab, self.breaks, self.i_break)
+        self._check_excitation(exc_pack)
+        try:
+            self.__dict__.pop("chooser", None)  # (made of the excitation, when read)
+            self._excite(exc, exc_pack)
+            self.frc = kn.Forcing(self.ekind, self.epar, self.etab, self.breaks, self.i_break)
+            self._clear()
+            for b, b0 in zip(self.blocks, initial, strict=True):
+                np.copyto(b, b0)
+            self.t_now = 0.0
+            self.outcome = None
+            self._loop_end = None
+            self.y_last = self.y0
+            args = self.call_args
+            self.call_args = (*args[:4], tuple(self.frc), args[5], tuple(self.ctl), *args[7:])
+        except BaseException:
+            # half made again: it cannot run, and is not recycled again
+            del self._initial
+            self.outcome = "failed", "The run could not be made again for its excitation.", 0.0
+            raise
+
+    def park(self) -> None:
+        """Drop what the run's last life logged (its events, rows, records), as a run kept for
+        :meth:`recycle` waits: it holds its arrays and no more."""
         self._clear()
-        for b, b0 in zip(self.blocks, initial, strict=True):
-            np.copyto(b, b0)
-        self.t_now = 0.0
-        self.outcome = None
-        self._loop_end = None
-        self.y_last = self.y0
-        args = self.call_args
-        self.call_args = (*args[:4], tuple(self.frc), args[5], tuple(self.ctl), *args[7:])
 
     @cached_property
     def anchor(self) -> np.ndarray:

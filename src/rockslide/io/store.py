@@ -1,14 +1,15 @@
 """A results file that survives a kill: Parquet parts plus a journal of records.
 
 The results "file" is a Parquet dataset directory (``pandas.read_parquet``
-reads it whole).  Each finished run is appended at once as one record to
-``_journal.bin`` (flushed to the operating system at once, so a killed
-process loses nothing; synced to the disk at most once a second while rows
-arrive, and when the journal is folded or closed), and the journal is
-folded into a new Parquet part every ``FOLD_EVERY`` seconds and when the
-sweep ends.  A run is therefore on disk as soon as it completes; a record
-cut short by a kill, or damaged, is skipped (the reader finds the next
-whole record after it).
+reads it whole).  The rows of the runs that complete together (a chunk's)
+are appended at once as one record to ``_journal.bin`` (flushed to the
+operating system at once, so a killed process loses nothing it was given;
+synced to the disk at most once a second while rows arrive, and when the
+journal is folded or closed), and the journal is folded into a new Parquet
+part every ``FOLD_EVERY`` seconds and when the sweep ends.  A run is
+therefore on disk as soon as its chunk completes; a record cut short by a
+kill, or damaged, is skipped with the rows it holds (the reader finds the
+next whole record after it).
 
 A record is its payload's length and CRC-32, then the payload: the pickle
 of a list of the rows that were appended together (the runs of a chunk,

@@ -49,14 +49,16 @@ def batches(tasks: list, workers: int) -> list[list]:
 
 
 class Chunked(NamedTuple):
-    """A task function ``one`` and ``many``, the same for a chunk of tasks (``many(chunk) ==
-    [one(task) for task in chunk]``, made faster together): what :func:`run_batch` calls."""
+    """A function ``one`` and ``many``, the same for a chunk of items (``many(chunk) ==
+    [one(item) for item in chunk]``, made faster together): a task function, what
+    :func:`run_batch` calls, or a callback of results that takes a chunk's together. Called,
+    it is ``one`` (with all the arguments given)."""
 
     one: Callable
     many: Callable
 
-    def __call__(self, task):
-        return self.one(task)
+    def __call__(self, *args):
+        return self.one(*args)
 
 
 def chunks_of(executor, fn, tasks):

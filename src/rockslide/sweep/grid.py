@@ -16,6 +16,7 @@ from __future__ import annotations
 import functools
 import json
 import math
+import threading
 import time
 from dataclasses import asdict, dataclass, field
 
@@ -135,14 +136,20 @@ KEPT_OPTIONS = 8
 KEPT_RUNS = 64
 
 
+_KEPT_LOCK = threading.Lock()
+
+
 def _kept(options: tuple) -> list:
     """The runs this process keeps for ``options``: taken (``pop``) while a chunk uses them and
     given back after it, so that chunks run at once (in threads) never share one."""
     runs = _KEPT.get(options)
     if runs is None:
-        if len(_KEPT) >= KEPT_OPTIONS:
-            del _KEPT[next(iter(_KEPT))]
-        runs = _KEPT[options] = []
+        with _KEPT_LOCK:  # (chunks in threads may add options at once)
+            runs = _KEPT.get(options)
+            if runs is None:
+                if len(_KEPT) >= KEPT_OPTIONS:
+                    del _KEPT[next(iter(_KEPT))]
+                runs = _KEPT[options] = []
     return runs
 
 
@@ -218,6 +225,7 @@ def run_points(tasks: list) -> list[dict]:
     for options, run in taken:
         kept = _kept(options)
         if len(kept) < KEPT_RUNS and id(run) in done and run.recyclable():
+            run.park()
             kept.append(run)
     return rows
 
