@@ -8,7 +8,8 @@ as it completes (a chunk's rows together); and the Python work per run
 third of the map's runs again in chunks as a sweep's workers run them,
 their time outside the compiled loops, the parts of it that are timed on
 their own (set-up of a new run and of one recycled from an earlier chunk,
-summary, events text) and the store appends of their rows.  The second table is measured ``--repeats`` times, one column each (the
+the summary with the events text) and the store appends of their rows.
+The second table is measured ``--repeats`` times, one column each (the
 machine's speed drifts from minute to minute), with the median share.
 Usage: python benchmarks/sweep.py [--workers N] [--repeats N]
 """
@@ -24,7 +25,6 @@ from pathlib import Path
 
 import rockslide.sweep.grid as grid
 from rockslide.integrate import hybrid, loop
-from rockslide.integrate.eventlog import EventLog
 from rockslide.io import RunStore
 from rockslide.sweep import LocalExecutor, SerialExecutor, SweepSpec, axis, frequency_amplitude_map
 from rockslide.sweep.executors import MAX_BATCH, Chunked
@@ -32,10 +32,9 @@ from rockslide.sweep.grid import run_points
 
 #: the parts of a run's Python work timed on their own: (name, owner, attribute)
 PARTS = (
-    ("set-up, a new run (checks, arrays)", hybrid, "_make_run"),
-    ("set-up, a recycled run", hybrid._Run, "recycle"),
-    ("summary", grid, "summary_of"),
-    ("events text", EventLog, "json"),
+    ("set-up, new run (checks, arrays)", hybrid, "_make_run"),
+    ("set-up, recycled run", hybrid._Run, "recycle"),
+    ("summary and events text", grid, "summary_of"),
 )
 
 
