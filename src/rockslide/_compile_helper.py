@@ -9,7 +9,7 @@ This process compiles that chain first (``advance``, then ``locate_first``
 unless the package's process has it, for the types of the reference
 loop's calls, which the compiled loop's calls share), then runs one short
 reference run (``engine="python"``) and reads its summary and events text
-(their kernels), while the package's process compiles
+(their kernels, and a sweep row's), while the package's process compiles
 the impact laws and the switches, then, while it waits on ``advance``,
 ``locate_first`` (:func:`share_the_chain`).
 Each kernel is compiled by one of the two (:mod:`rockslide._claims`), and
@@ -68,15 +68,18 @@ ADVANCE = "rockslide.integrate.kernel.advance"
 def main() -> None:
     from . import Sine, preset, simulate
     from ._cache import helper_done
+    from .integrate.eventlog import EventLog
 
     try:
         model, exc = preset("nozaki2009"), Sine(11.0, 1.2)
         compile_longest_chain(model, exc)
         res = simulate(model, exc, 1.0, engine="python")
         # the kernels of a result's summary and events text, off the longest chain: the
-        # package's process loads them when it first reads a summary (a sweep's every row)
+        # package's process loads them when it first reads a summary, and a sweep's row
+        # (its summary and events text in one call)
         res.summary()
         res.events_json()
+        EventLog.of(res.events, text=True)
     finally:
         helper_done()
 
