@@ -285,6 +285,13 @@ class _Run:
         self.impact_times: list[float] = []
         self.site_impacts: list[list[float]] = [[] for _ in range(NSITE)]
 
+    def _unrun(self):
+        """No outcome yet, and no loop run: as a run is at its start."""
+        self.t_now = 0.0
+        self.outcome = None
+        #: what the run's loop left for finish (see run_loop)
+        self._loop_end = None
+
     def recyclable(self) -> bool:
         """Whether :meth:`recycle` can run this run again."""
         return "_initial" in self.__dict__
@@ -315,9 +322,7 @@ class _Run:
             self._clear()
             for b, b0 in zip(self.blocks, initial, strict=True):
                 np.copyto(b, b0)
-            self.t_now = 0.0
-            self.outcome = None
-            self._loop_end = None
+            self._unrun()
             self.y_last = self.y0
             args = self.call_args
             self.call_args = (*args[:4], tuple(self.frc), args[5], tuple(self.ctl), *args[7:])
@@ -436,10 +441,7 @@ class _Run:
         a compiled loop in between would have taken).  A bad ``theta0`` is
         refused here (:class:`~rockslide.errors.ParameterError`).
         """
-        self.t_now = 0.0
-        self.outcome = None
-        #: what the run's loop left for finish (see run_loop)
-        self._loop_end = None
+        self._unrun()
         try:
             y, st = self.initial(theta0, omega0)
             T0, V0 = kn.energy_terms(y, self.P)

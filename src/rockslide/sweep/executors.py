@@ -71,6 +71,19 @@ def chunks_of(executor, fn, tasks):
             yield [result]
 
 
+def deliver(callback, results: list, star: bool = False) -> None:
+    """A chunk's ``results`` to ``callback``: all at once to a :class:`Chunked` one (its
+    ``many``), else one by one (each as the arguments with ``star``)."""
+    if isinstance(callback, Chunked):
+        callback.many(results)
+    elif star:
+        for result in results:
+            callback(*result)
+    else:
+        for result in results:
+            callback(result)
+
+
 class _ByChunks:
     """``map_unordered`` of an executor's ``map_chunks``."""
 
@@ -380,9 +393,6 @@ def run_missing(tasks, task_key, fn, executor, cache=None, on_result=None, add_t
         add_total(len(todo))
     for done in chunks_of(executor, fn, todo):
         rows += done
-        if isinstance(on_result, Chunked):
-            on_result.many(done)
-        elif on_result is not None:
-            for row in done:
-                on_result(row)
+        if on_result is not None:
+            deliver(on_result, done)
     return rows

@@ -395,7 +395,7 @@ def frequency_amplitude_maps(specs, executor=None, caches=None, on_result=None, 
     threshold scans: the workers stay busy from one map to the next (a
     round waits for its last run).
     """
-    from .executors import Chunked, SerialExecutor, chunks_of
+    from .executors import Chunked, SerialExecutor, chunks_of, deliver
 
     specs = list(specs)
     executor = executor or SerialExecutor()
@@ -416,11 +416,8 @@ def frequency_amplitude_maps(specs, executor=None, caches=None, on_result=None, 
         for done in chunks_of(executor, Chunked(run_indexed, run_indexed_many), todo):
             for i, row in done:
                 caches[i][key(row["frequency"], row["amplitude"])] = row
-            if isinstance(on_result, Chunked):
-                on_result.many(done)  # (a chunk's rows together: a store writes them at once)
-            elif on_result:
-                for i, row in done:
-                    on_result(i, row)
+            if on_result:
+                deliver(on_result, done, star=True)  # (a Chunked one's: a store writes them at once)
 
     run([[(f, a, "grid") for f in spec.frequencies for a in spec.amplitudes] for spec in specs])
     plans = [_scan_plan(spec, cache) for spec, cache in zip(specs, caches, strict=True)]
