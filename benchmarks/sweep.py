@@ -32,7 +32,7 @@ from rockslide.sweep.grid import run_points
 
 #: the parts of a run's Python work timed on their own: (name, owner, attribute)
 PARTS = (
-    ("set-up, new run (checks, arrays)", hybrid, "_make_run"),
+    ("set-up, new run (checks)", hybrid, "_make_run"),
     ("set-up, recycled run", hybrid._Run, "recycle"),
     ("summary and events text", grid, "summary_of"),
 )
