@@ -486,3 +486,33 @@ def test_a_stored_sweep_takes_rows_one_by_one_as_well_as_a_chunks_together(tmp_p
     out = tmp_path / "s.parquet"
     assert run_stored({"s": 1}, out, ("frequency", "amplitude"), lambda r: key(r["frequency"], r["amplitude"]), run, "serial") == "ran"
     assert RunStore.read(out) == [{"frequency": 1.0, "amplitude": a, "x": x} for a, x in ((1.0, 1.5), (2.0, 2.5), (3.0, 2.5))]
+
+
+def test_a_sweep_runs_events_are_read_by_its_loop_as_it_ends_as_a_log_made_of_its_rows_would_be(monkeypatch):
+    # a run that saves no states has its events' digest and text made by the compiled loop as it
+    # ends (loop.Log); the log is the one made of its rows afterwards, and a run whose log was
+    # emptied in a pause (the loop saw its last rows only), or that saves states, is read as before
+    from rockslide.integrate import hybrid, loop
+    from rockslide.integrate.eventlog import KINDS, EventLog
+
+    model = rs.preset("nozaki2009")
+    for sine in (rs.Sine(11.0, 1.2), rs.Sine(7.0, 0.5), rs.Sine(0.5, 1.0)):  # rocking, overturning, rest
+        run = hybrid.prepare(model, sine, 10.0, save_dt=-1.0)
+        run.execute()
+        events = run.make_events()
+        read = run.read_log(events)
+        assert read is not None
+        rows = events.rows if run.log_rows else np.zeros((0, loop.LG_WIDTH))
+        made = EventLog(rows, KINDS, (*run.site_names, None), text=True)
+        assert read.json() == made.json() == rs.simulate(model, sine, 10.0).events_json()
+        assert np.array_equal(read._found, made._found, equal_nan=True)
+        assert hybrid.summary_of(run)[0] == rs.simulate(model, sine, 10.0).summary(events=False)
+    assert read.json() == "[]"  # (the last: at rest, no events)
+    saving = hybrid.prepare(model, rs.Sine(11.0, 1.2), 10.0)
+    saving.execute()
+    assert saving.read_log(saving.make_events()) is None
+    monkeypatch.setattr(hybrid, "LOG_ROWS", loop.LOG_MARGIN + 6)
+    paused = hybrid.prepare(model, rs.Sine(11.0, 1.2), 10.0, save_dt=-1.0)
+    paused.execute()
+    assert len(paused.log_rows) > 1 and paused.read_log(paused.make_events()) is None
+    assert hybrid.summary_of(paused)[1].json() == rs.simulate(model, rs.Sine(11.0, 1.2), 10.0).events_json()

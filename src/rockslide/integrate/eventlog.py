@@ -24,7 +24,16 @@ import numpy as np
 from .._jit import njit
 from ..contact.impact_kernels import REG_SLIDE
 from .floattext import TEXT_WIDTH, write_repr
-from .loop import K_IMPACT, KINDS, LG_KIND, LG_LOST, LG_SITE, LG_T, LG_WIDTH
+
+# the event log: kinds, and the columns of a row (the compiled loop writes it, see loop._log)
+KINDS = (
+    "seated", "uplift", "sliding", "lift-off", "slip-onset", "impact", "overturn", "static-limit", "rocking",
+    "lam_n-negative", "slip-end", "corner", "face",
+)  # fmt: skip
+(K_SEATED, K_UPLIFT, K_SLIDING, K_LIFT_OFF, K_SLIP_ONSET, K_IMPACT, K_OVERTURN, K_STATIC_LIMIT, K_ROCKING,
+ K_LAMN_NEGATIVE, K_SLIP_END, K_CORNER, K_FACE) = range(13)  # fmt: skip
+LG_T, LG_KIND, LG_SITE, LG_W_BEFORE, LG_W_AFTER, LG_PN, LG_PT, LG_LOST, LG_REGIME = range(9)
+LG_WIDTH = 9
 
 
 class Event(NamedTuple):
@@ -165,26 +174,40 @@ class EventLog:
     def __init__(self, rows: np.ndarray, kinds: tuple, sites: tuple, text: bool = False):
         # (the compiled loop's rows as they are; other arrays as the kernels take them)
         rows = np.ascontiguousarray(rows, dtype=float)
-        self.rows, self.kinds, self.sites = rows, kinds, sites
         out = np.empty(2 * len(kinds) + 2)
-        self._codes = np.empty(rows.shape[0], dtype=np.int64)
-        self._text: str | None = None
+        codes = np.empty(rows.shape[0], dtype=np.int64)
+        events_text = None
         if text:
             tails, offsets, longest = _tails(kinds, sites)
             buf = _text_buffer(rows.shape[0], longest)
-            bad, n = _digest_text(rows, len(sites) - 1, out, self._codes, tails, offsets, buf)
+            bad, n = _digest_text(rows, len(sites) - 1, out, codes, tails, offsets, buf)
             if n >= 0:
-                self._text = buf[:n].tobytes().decode("ascii")
+                events_text = buf[:n].tobytes().decode("ascii")
         else:
-            bad = _digest(rows, len(sites) - 1, out, self._codes)
+            bad = _digest(rows, len(sites) - 1, out, codes)
         if bad >= 0:
             kind, site = rows[bad, LG_KIND], rows[bad, LG_SITE]
             raise ValueError(
                 f"event row {bad}: kind {kind!r} and site {site!r}, not indices of its {len(kinds)} kinds "
                 f"and {len(sites) - 1} sites (a site of {BODY_SITE} is the body)"
             )
-        self._found = out.tolist()
+        self._set(rows, kinds, sites, out, codes, events_text)
+
+    def _set(self, rows, kinds, sites, found, codes, events_text):
+        self.rows, self.kinds, self.sites = rows, kinds, sites
+        self._codes = codes
+        self._text: str | None = events_text
+        self._found = found.tolist()
         self._index = _KIND_INDEX if kinds is KINDS else {k: i for i, k in enumerate(kinds)}
+
+    @classmethod
+    def read(cls, rows, kinds: tuple, sites: tuple, found, codes, events_text: str) -> EventLog:
+        """The log of ``rows`` (C-contiguous) whose digest ``found`` and ``codes`` and events text
+        were made by :func:`_digest_text` already (by the compiled loop as it ended, see
+        ``loop.Log``): the same log as ``EventLog(rows, kinds, sites, text=True)``."""
+        log = cls.__new__(cls)
+        log._set(rows, kinds, sites, found, codes, events_text)
+        return log
 
     @classmethod
     def of(cls, events, text: bool = False) -> EventLog:

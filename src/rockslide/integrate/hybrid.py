@@ -42,7 +42,7 @@ from ..errors import ParameterError, check_finite, check_positive
 from ..excitation import as_excitation
 from . import kernel as kn
 from . import loop as lp
-from .eventlog import EventLog, EventRows, log_of
+from .eventlog import KINDS, EventLog, EventRows, _tails, _text_buffer, log_of
 from .events import (
     EV_FACE,
     EV_FALL,
@@ -102,7 +102,7 @@ _WRITTEN = (
     (np.float64, (("y_run", NY), ("sig", NSITE), ("anchor", AN_WIDTH), ("stats", kn.NSTATS), ("rec_pos", 2),
                   ("lg_pos", 1), ("lp", lp.N_LP), ("y_last", NY), ("zt", (NSITE + 1, ZENO_COUNT)), ("fail", 4))),
     (np.bool_, (("enabled", NEV), ("armed", NEV), ("touch_arm", NSITE))),
-    (np.int64, (("i_break", 1), ("cs", NSITE), ("feat", NSITE), ("zn", NSITE + 1))),
+    (np.int64, (("i_break", 1), ("cs", NSITE), ("feat", NSITE), ("zn", NSITE + 1), ("lg_read", 3))),
 )  # fmt: skip
 
 
@@ -133,6 +133,14 @@ def _written_arrays() -> tuple[tuple[np.ndarray, ...], dict[str, np.ndarray]]:
             views[name] = block[start:end] if shape is None else block[start:end].reshape(shape)
         blocks.append(block)
     return tuple(blocks), views
+
+
+#: the event rows of a run that logged none
+_NO_EVENT_ROWS = np.zeros((0, lp.LG_WIDTH))
+_read_only(_NO_EVENT_ROWS)
+#: the arrays of a Log whose rows the loop does not read as it ends (empty; of the types it reads)
+_NOT_READ = (np.empty(0), np.empty(0, dtype=np.int64), np.empty(0, dtype=np.uint8), np.empty(0, dtype=np.int64),
+             np.empty(0, dtype=np.uint8))  # fmt: skip
 
 
 def _completed():
@@ -531,7 +539,18 @@ class _Run:
         cs, sig, feat = w["cs"], w["sig"], w["feat"]
         cs[:], sig[:], feat[:] = st.cs, st.sig, st.feat
         self.con = kn.Contact(cs, sig, feat, self.enabled, w["armed"], self.touch_arm, w["anchor"])
-        self.lg = lp.Log(np.empty((LOG_ROWS, lp.LG_WIDTH)), w["lg_pos"])  # (each row is written whole by _log)
+        # (each row is written whole by _log); a run that saves no states (a sweep's) has its rows
+        # read by the loop as it ends (loop.Log)
+        read = w["lg_read"]
+        read[:] = -1
+        if self.save_dt < 0:
+            tails, offsets, longest = _tails(KINDS, (*self.site_names, None))
+            self.lg = lp.Log(
+                np.empty((LOG_ROWS, lp.LG_WIDTH)), w["lg_pos"], np.empty(2 * len(KINDS) + 2),
+                np.empty(LOG_ROWS, dtype=np.int64), tails, offsets, _text_buffer(LOG_ROWS, longest), read,
+            )  # fmt: skip
+        else:
+            self.lg = lp.Log(np.empty((LOG_ROWS, lp.LG_WIDTH)), w["lg_pos"], *_NOT_READ, read)
         lps = w["lp"]
         lps[lp.LP_LAST_SWITCH] = -1.0
         lps[lp.LP_T_NEG_LAMN] = lps[lp.LP_T_STATIC] = math.nan
@@ -622,6 +641,25 @@ class _Run:
             return self.events
         rows = self.log_rows[0] if len(self.log_rows) == 1 else np.vstack(self.log_rows)
         return EventRows(rows, self.site_names)
+
+    def read_log(self, events) -> EventLog | None:
+        """The log of the compiled loop's ``events`` (:meth:`make_events`) as the loop read it when
+        it ended (see ``loop.Log``), or ``None``: a run whose loop did not, or whose log was
+        emptied in a pause (the loop then read the last rows only), or with a time the text
+        does not take."""
+        lg = self.__dict__.get("lg")
+        if lg is None or lg.text.shape[0] == 0:
+            return None
+        n, bad, length = lg.read.tolist()
+        if bad != -1 or length < 0 or len(self.log_rows) != (1 if n else 0):
+            return None
+        if n == 0:
+            rows, sites = _NO_EVENT_ROWS, (*self.site_names, None)  # (no events: no rows were kept)
+        elif isinstance(events, EventRows) and events.rows.shape[0] == n:
+            rows, sites = events.rows, events.sites
+        else:
+            return None
+        return EventLog.read(rows, KINDS, sites, lg.found, lg.codes[:n].copy(), lg.text[:length].tobytes().decode("ascii"))
 
     # --- the reference loop --------------------------------------------------------
     def _contact(self, st: ContactState, armed):
@@ -1075,5 +1113,6 @@ def summary_of(run: _Run) -> tuple[dict, EventLog]:
     """An executed run's summary (``result_of(run).summary(events=False)``) and its events' log
     with their text, without its :class:`Result`: what a sweep's row is read from."""
     status, message, t_end = _outcome(run, "summary_of")
-    log = log_of(run.make_events(), text=True)
+    events = run.make_events()
+    log = run.read_log(events) or log_of(events, text=True)
     return summarize(status, message, t_end, run_stats(run), log), log

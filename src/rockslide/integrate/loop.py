@@ -42,6 +42,33 @@ from ..contact.impact_kernels import (
 )  # fmt: skip
 from ..dynamics.state import FLIGHT, IDI, NQ, NSITE, OPEN, SEATED, SLIDING, SLIP, holds_pull, mode_of, s_index
 from . import kernel as kn
+from .eventlog import (  # (the event log's kinds and columns, defined there)
+    K_CORNER,
+    K_FACE,
+    K_IMPACT,
+    K_LAMN_NEGATIVE,
+    K_LIFT_OFF,
+    K_OVERTURN,
+    K_ROCKING,
+    K_SEATED,
+    K_SLIDING,
+    K_SLIP_END,
+    K_SLIP_ONSET,
+    K_STATIC_LIMIT,
+    K_UPLIFT,
+    LG_KIND,
+    LG_LOST,
+    LG_PN,
+    LG_PT,
+    LG_REGIME,
+    LG_SITE,
+    LG_T,
+    LG_W_AFTER,
+    LG_W_BEFORE,
+    _digest_text,
+)
+from .eventlog import KINDS as KINDS
+from .eventlog import LG_WIDTH as LG_WIDTH
 from .events import (
     EV_FACE,
     EV_FALL,
@@ -80,15 +107,6 @@ FL_KIND, FL_T, FL_SITE, FL_VALUE = range(4)
  LP_EVENT_BUDGET) = range(10)  # fmt: skip
 N_LP = 10
 
-# the event log: kinds, and the columns of a row
-KINDS = (
-    "seated", "uplift", "sliding", "lift-off", "slip-onset", "impact", "overturn", "static-limit", "rocking",
-    "lam_n-negative", "slip-end", "corner", "face",
-)  # fmt: skip
-(K_SEATED, K_UPLIFT, K_SLIDING, K_LIFT_OFF, K_SLIP_ONSET, K_IMPACT, K_OVERTURN, K_STATIC_LIMIT, K_ROCKING,
- K_LAMN_NEGATIVE, K_SLIP_END, K_CORNER, K_FACE) = range(13)  # fmt: skip
-LG_T, LG_KIND, LG_SITE, LG_W_BEFORE, LG_W_AFTER, LG_PN, LG_PT, LG_LOST, LG_REGIME = range(9)
-LG_WIDTH = 9
 #: a switch logs fewer rows than this (impacts, transitions): the loop pauses with less room left
 LOG_MARGIN = 24
 #: rows of a recorder the loop keeps from advance (the two rows saved at each switch)
@@ -155,10 +173,21 @@ def new_switch_work():
 
 
 class Log(NamedTuple):
-    """Event rows ``buf`` (columns ``LG_*``) and ``pos[0]``, the rows written."""
+    """Event rows ``buf`` (columns ``LG_*``) and ``pos[0]``, the rows written; and, for a run
+    whose rows are read as they end (a sweep's), what the loop reads of them as it ends, while
+    they are in the processor's caches (:func:`_ended`): their digest ``found`` and ``codes``
+    and their events text ``text`` (:func:`~rockslide.integrate.eventlog._digest_text`, with
+    the texts of the kinds and sites ``tails`` at ``offsets``), and in ``read`` the rows read,
+    the digest's bad row and the text's length (``text`` empty: nothing is read)."""
 
     buf: np.ndarray
     pos: np.ndarray
+    found: np.ndarray
+    codes: np.ndarray
+    tails: np.ndarray
+    offsets: np.ndarray
+    text: np.ndarray
+    read: np.ndarray
 
 
 class Progress(NamedTuple):
@@ -185,6 +214,18 @@ def _log(buf, pos, t, kind, site):
     buf[n, LG_SITE] = site
     pos[0] = n + 1
     return n
+
+
+@njit(cache=True, _nrt=False)
+def _ended(code, lg):
+    """``code``, the run's end: its event rows read first (see :class:`Log`), if it asks for that."""
+    if lg.text.shape[0] > 0:
+        n = int(lg.pos[0])
+        bad, length = _digest_text(lg.buf[:n], NSITE, lg.found, lg.codes[:n], lg.tails, lg.offsets, lg.text)
+        lg.read[0] = n
+        lg.read[1] = bad
+        lg.read[2] = length
+    return code
 
 
 @njit(cache=True, _nrt=False)
@@ -406,7 +447,7 @@ def run_hybrid(y, con_t, P, S, frc_t, tab_t, ctl_t, rec_t, rec_step_t, st_t, lg_
     if lp[LP_STARTED] == 0.0:
         # (np.int64: a literal -1 would compile settle a second time)
         if not settle(con, y, t, np.int64(-1), P, S, frc, st, pr, lg, ws):
-            return END_FAILED
+            return _ended(END_FAILED, lg)
         h = -st.h_first if ctl.adaptive else st.h_first
         _save(rec, t, y, con)
         lp[LP_STARTED] = 1.0
@@ -426,7 +467,7 @@ def run_hybrid(y, con_t, P, S, frc_t, tab_t, ctl_t, rec_t, rec_step_t, st_t, lg_
         lp[LP_H] = h
         if code == kn.REACHED_END:
             _copy(y, pr.y_last)
-            return END_COMPLETED
+            return _ended(END_COMPLETED, lg)
         if code == kn.BUFFER_FULL:
             return PAUSE_ROWS
         if code == kn.PAUSED:
@@ -436,7 +477,7 @@ def run_hybrid(y, con_t, P, S, frc_t, tab_t, ctl_t, rec_t, rec_step_t, st_t, lg_
             _copy(y, pr.y_last)
             mode, _ = mode_of(con.cs)
             _fail(pr, FAIL_STEP, t, -1, mode)
-            return END_FAILED
+            return _ended(END_FAILED, lg)
         y_e = pr.y_last
         k, t_e = kn.locate_first(br, con, P, S, frc, st.xtol, rec.stats, sc, y_e)
         lp[LP_EVENTS] += 1.0
@@ -449,15 +490,15 @@ def run_hybrid(y, con_t, P, S, frc_t, tab_t, ctl_t, rec_t, rec_step_t, st_t, lg_
         lp[LP_LAST_SWITCH] = t_e
         if lp[LP_SAME] > STALL_COUNT:
             _fail(pr, FAIL_STALL, t_e, -1, 0.0)
-            return END_FAILED
+            return _ended(END_FAILED, lg)
         _copy(y_e, y)
         for j in range(NSITE):
             ws.before_cs[j] = con.cs[j]
         sw = switch(k, con, y, t_e, P, S, frc, st, pr, lg, ws)
         if sw == SW_OVERTURNED:
-            return END_OVERTURNED
+            return _ended(END_OVERTURNED, lg)
         if sw == SW_FAILED:
-            return END_FAILED
+            return _ended(END_FAILED, lg)
         if not (EV_GAP <= k < EV_GAP + NSITE):
             con.touch_arm[:] = True
         _save(rec, t_e, y, con)
