@@ -75,8 +75,8 @@ def main() -> None:
         compile_longest_chain(model, exc)
         res = simulate(model, exc, 1.0, engine="python")
         # the kernels of a result's summary and events text, off the longest chain: the
-        # package's process loads them when it first reads a summary, and a sweep's row
-        # (its summary and events text in one call)
+        # package's process loads them when it first reads a summary (a sweep's row reads
+        # them in one call, which the compiled loop makes as a sweep's run ends)
         res.summary()
         res.events_json()
         EventLog.of(res.events, text=True)

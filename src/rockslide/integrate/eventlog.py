@@ -1,7 +1,7 @@
 """A run's events: the :class:`Event` records, and the log a summary reads.
 
 The compiled loop logs its events as rows of numbers (:class:`EventRows`:
-columns ``loop.LG_*``, kinds ``loop.KINDS``, sites by index); the Python
+columns ``LG_*``, kinds ``KINDS``, both defined here; sites by index); the Python
 loop logs :class:`Event` tuples.  Either way a result reads its summary's
 times and counts, and a sweep row its events text, from one
 :class:`EventLog` of such rows (the Python loop's tuples are written into
@@ -78,7 +78,7 @@ def _digest(rows, n_sites, out, codes):
     """What a summary reads of the event rows, in one pass over them; returns the index of
     the first row whose kind or site is not one of those named (nothing is read past it), or -1.
 
-    With ``nk = (out.size - 2) // 2`` kinds (``loop.KINDS`` first): ``out[i]``
+    With ``nk = (out.size - 2) // 2`` kinds (``KINDS`` first): ``out[i]``
     the time of the first event of kind ``i`` (meaningless where there is
     none), ``out[nk + i]`` their count, ``out[2 nk]`` the energy removed
     by the impacts, summed in the order they came, and ``out[2 nk + 1]`` 1
@@ -166,8 +166,8 @@ def _text_buffer(n_rows: int, longest: int) -> np.ndarray:
 
 
 class EventLog:
-    """The events as rows of numbers (columns ``loop.LG_*``) with the names their kinds and sites index
-    (``kinds`` starts with ``loop.KINDS``; ``sites`` ends with ``None``, the body), and what a summary
+    """The events as rows of numbers (columns ``LG_*``) with the names their kinds and sites index
+    (``kinds`` starts with ``KINDS``; ``sites`` ends with ``None``, the body), and what a summary
     reads of them, found in one compiled pass (:func:`_digest`) when the log is made; with ``text``,
     the events text as well (:meth:`json`, in the same call)."""
 
@@ -211,7 +211,7 @@ class EventLog:
 
     @classmethod
     def of(cls, events, text: bool = False) -> EventLog:
-        """The log of a list of :class:`Event`: their times as floats, kinds beyond ``loop.KINDS``
+        """The log of a list of :class:`Event`: their times as floats, kinds beyond ``KINDS``
         and the sites' names indexed in the order they come, and an impact's energy of ``None``
         as 0 (it adds nothing)."""
         kinds = {k: i for i, k in enumerate(KINDS)}
@@ -263,7 +263,7 @@ class EventLog:
 
 
 class EventRows:
-    """The compiled loop's event rows (columns ``loop.LG_*``) and the names of the sites they index.
+    """The compiled loop's event rows (columns ``LG_*``) and the names of the sites they index.
 
     Called, it makes the run's :class:`Event` tuples; :meth:`log` gives the
     :class:`EventLog` of the rows without them.
@@ -279,7 +279,7 @@ class EventRows:
         events: list[Event] = []
         sites, kinds, make, append = self.sites, KINDS, Event._make, events.append
         # (one conversion to Python floats for all rows: a float() per field costs more
-        # than the run's events; the columns in the order of loop.LG_T .. LG_REGIME,
+        # than the run's events; the columns in the order of LG_T .. LG_REGIME,
         # the fields in Event's order, without its keywords)
         for t, kind, k, w0, w1, pn, pt, lost, regime in self.rows.tolist():
             kind = kinds[int(kind)]

@@ -1106,7 +1106,12 @@ def result_of(run: _Run) -> Result:
     model = run.model
     rows = np.vstack(run.rows) if run.rows else _NO_ROWS
     series = partial(build_series, rows, model, run.P, run.S, run.exc_pack)
-    return Result(status, message, t_end, series, run.make_events(), run_stats(run), model, run.exc, run.solver)
+    events = run.make_events()
+    res = Result(status, message, t_end, series, events, run_stats(run), model, run.exc, run.solver)
+    log = run.read_log(events)
+    if log is not None:
+        res.__dict__["event_log"] = log  # (what the loop read as it ended: the log made of the rows)
+    return res
 
 
 def summary_of(run: _Run) -> tuple[dict, EventLog]:
