@@ -515,4 +515,5 @@ def test_a_sweep_runs_events_are_read_by_its_loop_as_it_ends_as_a_log_made_of_it
     paused = hybrid.prepare(model, rs.Sine(11.0, 1.2), 10.0, save_dt=-1.0)
     paused.execute()
     assert len(paused.log_rows) > 1 and paused.read_log(paused.make_events()) is None
+    assert paused.lg.read[0] == loop.EMPTIED  # (its loop read nothing at the end: only the last rows were left)
     assert hybrid.summary_of(paused)[1].json() == rs.simulate(model, rs.Sine(11.0, 1.2), 10.0).events_json()

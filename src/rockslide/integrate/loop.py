@@ -107,6 +107,8 @@ FL_KIND, FL_T, FL_SITE, FL_VALUE = range(4)
  LP_EVENT_BUDGET) = range(10)  # fmt: skip
 N_LP = 10
 
+#: Log.read[0] of a run whose log was emptied in a pause: its rows are not read as it ends
+EMPTIED = -2
 #: a switch logs fewer rows than this (impacts, transitions): the loop pauses with less room left
 LOG_MARGIN = 24
 #: rows of a recorder the loop keeps from advance (the two rows saved at each switch)
@@ -178,7 +180,8 @@ class Log(NamedTuple):
     they are in the processor's caches (:func:`_ended`): their digest ``found`` and ``codes``
     and their events text ``text`` (:func:`~rockslide.integrate.eventlog._digest_text`, with
     the texts of the kinds and sites ``tails`` at ``offsets``), and in ``read`` the rows read,
-    the digest's bad row and the text's length (``text`` empty: nothing is read)."""
+    the digest's bad row and the text's length (``text`` empty: nothing is read; nor for a run
+    whose log was emptied in a pause, ``read[0] == EMPTIED``: it is read afterwards)."""
 
     buf: np.ndarray
     pos: np.ndarray
@@ -219,7 +222,7 @@ def _log(buf, pos, t, kind, site):
 @njit(cache=True, _nrt=False)
 def _ended(code, lg):
     """``code``, the run's end: its event rows read first (see :class:`Log`), if it asks for that."""
-    if lg.text.shape[0] > 0:
+    if lg.text.shape[0] > 0 and lg.read[0] != EMPTIED:
         n = int(lg.pos[0])
         bad, length = _digest_text(lg.buf[:n], NSITE, lg.found, lg.codes[:n], lg.tails, lg.offsets, lg.text)
         lg.read[0] = n
@@ -455,6 +458,7 @@ def run_hybrid(y, con_t, P, S, frc_t, tab_t, ctl_t, rec_t, rec_step_t, st_t, lg_
         if lg.pos[0] + LOG_MARGIN > lg.buf.shape[0]:
             lp[LP_T] = t
             lp[LP_H] = h
+            lg.read[0] = EMPTIED  # (the rows read at the end would be the last ones only)
             return PAUSE_LOG
         if lp[LP_EVENTS] >= lp[LP_EVENT_BUDGET]:
             _copy(y, pr.y_last)
