@@ -500,7 +500,7 @@ def test_a_sweep_runs_events_are_read_by_its_loop_as_it_ends_as_a_log_made_of_it
         run = hybrid.prepare(model, sine, 10.0, save_dt=-1.0)
         run.execute()
         events = run.make_events()
-        read = run.read_log(events)
+        read = events.read
         assert read is not None
         rows = events.rows if run.log_rows else np.zeros((0, loop.LG_WIDTH))
         made = EventLog(rows, KINDS, (*run.site_names, None), text=True)
@@ -510,10 +510,10 @@ def test_a_sweep_runs_events_are_read_by_its_loop_as_it_ends_as_a_log_made_of_it
     assert read.json() == "[]"  # (the last: at rest, no events)
     saving = hybrid.prepare(model, rs.Sine(11.0, 1.2), 10.0)
     saving.execute()
-    assert saving.read_log(saving.make_events()) is None
+    assert saving.make_events().read is None
     monkeypatch.setattr(hybrid, "LOG_ROWS", loop.LOG_MARGIN + 6)
     paused = hybrid.prepare(model, rs.Sine(11.0, 1.2), 10.0, save_dt=-1.0)
     paused.execute()
-    assert len(paused.log_rows) > 1 and paused.read_log(paused.make_events()) is None
+    assert len(paused.log_rows) > 1 and paused.make_events().read is None
     assert paused.lg.read[0] == loop.EMPTIED  # (its loop read nothing at the end: only the last rows were left)
     assert hybrid.summary_of(paused)[1].json() == rs.simulate(model, rs.Sine(11.0, 1.2), 10.0).events_json()

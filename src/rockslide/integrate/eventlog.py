@@ -266,7 +266,8 @@ class EventRows:
     """The compiled loop's event rows (columns ``LG_*``) and the names of the sites they index.
 
     Called, it makes the run's :class:`Event` tuples; :meth:`log` gives the
-    :class:`EventLog` of the rows without them.
+    :class:`EventLog` of the rows without them: the one the compiled loop made of them as it
+    ended (``read``, with their text), where it did.
     """
 
     def __init__(self, rows: np.ndarray, names: tuple):
@@ -274,6 +275,8 @@ class EventRows:
         self.names = names
         #: the names a row's site indexes (``BODY_SITE``, -1, reads the ``None`` after them, as in :class:`EventLog`)
         self.sites = (*names, None)
+        #: the log the compiled loop made of these rows as it ended (``loop.Log``), or None
+        self.read: EventLog | None = None
 
     def __call__(self) -> list[Event]:
         events: list[Event] = []
@@ -291,7 +294,7 @@ class EventRows:
         return events
 
     def log(self, text: bool = False) -> EventLog:
-        return EventLog(self.rows, KINDS, self.sites, text)
+        return self.read if self.read is not None else EventLog(self.rows, KINDS, self.sites, text)
 
 
 def log_of(events, text: bool = False) -> EventLog:

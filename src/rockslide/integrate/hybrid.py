@@ -636,30 +636,32 @@ class _Run:
 
     def make_events(self):
         """The run's events: the list logged here, or the compiled loop's :class:`EventRows`
-        (every event of a compiled run is in its rows; the tuples are made when first read)."""
-        if not self.log_rows:
+        (every event of a compiled run is in its rows; the tuples are made when first read),
+        with the log the loop made of them as it ended where it did (``EventRows.read``)."""
+        read = self._read_by_loop()
+        if self.log_rows:
+            rows = self.log_rows[0] if len(self.log_rows) == 1 else np.vstack(self.log_rows)
+        elif read is not None:
+            rows = _NO_EVENT_ROWS  # (no events: the loop kept no rows)
+        else:
             return self.events
-        rows = self.log_rows[0] if len(self.log_rows) == 1 else np.vstack(self.log_rows)
-        return EventRows(rows, self.site_names)
+        events = EventRows(rows, self.site_names)
+        if read is not None:
+            events.read = EventLog.read(rows, KINDS, events.sites, *read)
+        return events
 
-    def read_log(self, events) -> EventLog | None:
-        """The log of the compiled loop's ``events`` (:meth:`make_events`) as the loop read it when
-        it ended (see ``loop.Log``), or ``None``: a run whose loop did not, or whose log was
-        emptied in a pause (the loop then read the last rows only), or with a time the text
-        does not take."""
+    def _read_by_loop(self):
+        """What the compiled loop read of its event rows as it ended (``loop.Log``): their digest,
+        codes and text, or ``None``: a run whose loop did not (it saves states, or stopped
+        elsewhere than at an end), whose log was emptied in a pause (the loop then read the
+        last rows only), or with a time the text does not take."""
         lg = self.__dict__.get("lg")
         if lg is None or lg.text.shape[0] == 0:
             return None
         n, bad, length = lg.read.tolist()
-        if bad != -1 or length < 0 or len(self.log_rows) != (1 if n else 0):
+        if bad != -1 or length < 0 or len(self.log_rows) != (1 if n else 0) or (n and self.log_rows[0].shape[0] != n):
             return None
-        if n == 0:
-            rows, sites = _NO_EVENT_ROWS, (*self.site_names, None)  # (no events: no rows were kept)
-        elif isinstance(events, EventRows) and events.rows.shape[0] == n:
-            rows, sites = events.rows, events.sites
-        else:
-            return None
-        return EventLog.read(rows, KINDS, sites, lg.found, lg.codes[:n].copy(), lg.text[:length].tobytes().decode("ascii"))
+        return lg.found, lg.codes[:n].copy(), lg.text[:length].tobytes().decode("ascii")
 
     # --- the reference loop --------------------------------------------------------
     def _contact(self, st: ContactState, armed):
@@ -1106,18 +1108,12 @@ def result_of(run: _Run) -> Result:
     model = run.model
     rows = np.vstack(run.rows) if run.rows else _NO_ROWS
     series = partial(build_series, rows, model, run.P, run.S, run.exc_pack)
-    events = run.make_events()
-    res = Result(status, message, t_end, series, events, run_stats(run), model, run.exc, run.solver)
-    log = run.read_log(events)
-    if log is not None:
-        res.__dict__["event_log"] = log  # (what the loop read as it ended: the log made of the rows)
-    return res
+    return Result(status, message, t_end, series, run.make_events(), run_stats(run), model, run.exc, run.solver)
 
 
 def summary_of(run: _Run) -> tuple[dict, EventLog]:
     """An executed run's summary (``result_of(run).summary(events=False)``) and its events' log
     with their text, without its :class:`Result`: what a sweep's row is read from."""
     status, message, t_end = _outcome(run, "summary_of")
-    events = run.make_events()
-    log = run.read_log(events) or log_of(events, text=True)
+    log = log_of(run.make_events(), text=True)
     return summarize(status, message, t_end, run_stats(run), log), log

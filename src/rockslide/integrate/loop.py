@@ -176,8 +176,8 @@ def new_switch_work():
 
 class Log(NamedTuple):
     """Event rows ``buf`` (columns ``LG_*``) and ``pos[0]``, the rows written; and, for a run
-    that saves no states (a sweep's, whose rows are read as it ends), what the loop reads of them as it ends, while
-    they are in the processor's caches (:func:`_ended`): their digest ``found`` and ``codes``
+    that saves no states (a sweep's), what the loop reads of them as it ends, while they are
+    in the processor's caches (:func:`_ended`): their digest ``found`` and ``codes``
     and their events text ``text`` (:func:`~rockslide.integrate.eventlog._digest_text`, with
     the texts of the kinds and sites ``tails`` at ``offsets``), and in ``read`` the rows read,
     the digest's bad row and the text's length (``text`` empty: nothing is read; nor for a run
