@@ -7,8 +7,9 @@ as it completes (a chunk's rows together); and the Python work per run
 (model, setup, result, row, store) against the time of the run itself: a
 third of the map's runs again in chunks as a sweep's workers run them,
 their time outside the compiled loops, the parts of it that are timed on
-their own (set-up of a new run and of one recycled from an earlier chunk,
-the summary with the events text) and the store appends of their rows.
+their own (set-up of a new run; the set-up and the reading of a chunk's
+runs in a kept run; the set-up, summary and events text of the runs a
+chunk leaves to their run's own loop) and the store appends of their rows.
 The second table is measured ``--repeats`` times, one column each (the
 machine's speed drifts from minute to minute), with the median share.
 Usage: python benchmarks/sweep.py [--workers N] [--repeats N]
@@ -33,8 +34,10 @@ from rockslide.sweep.grid import run_points
 #: the parts of a run's Python work timed on their own: (name, owner, attribute)
 PARTS = (
     ("set-up, new run (checks)", hybrid, "_make_run"),
-    ("set-up, recycled run", hybrid._Run, "recycle"),
-    ("summary and events text", grid, "summary_of"),
+    ("set-up of a chunk's runs", hybrid._Run, "_chunk"),
+    ("reading of a chunk's runs", hybrid._Run, "_read_chunk"),
+    ("set-up, recycled run (alone)", hybrid._Run, "recycle"),
+    ("summary and events text (alone)", grid, "summary_of"),
 )
 
 
@@ -58,7 +61,7 @@ def overhead(spec, rows, step=3):
 
     Every ``step``-th run of the map again, in chunks of ``MAX_BATCH`` as a
     sweep's workers run them (``grid.run_points``), the time inside the
-    compiled loop (``loop.run_hybrid``, timed around each call) taken from
+    compiled loops (``loop.run_chunk`` and ``loop.run_hybrid``, timed around each call) taken from
     the chunk's whole time (models, setups, the loops, results, rows), then
     a store append of each row:
     the Python work and the run it serves are measured in the same moment
@@ -67,7 +70,7 @@ def overhead(spec, rows, step=3):
     work, the mean store append and the mean time of each part (s).
     """
     total = dict.fromkeys(["loop", *(name for name, _, _ in PARTS)], 0.0)
-    originals = [(loop, "run_hybrid", _timed(loop, "run_hybrid", total, "loop"))]
+    originals = [(loop, name, _timed(loop, name, total, "loop")) for name in ("run_hybrid", "run_chunk")]
     originals += [(owner, attr, _timed(owner, attr, total, name)) for name, owner, attr in PARTS]
     t_run = t_py = t_store = 0.0
     try:

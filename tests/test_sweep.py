@@ -98,47 +98,46 @@ def test_a_failed_run_is_recorded_and_the_sweep_goes_on(monkeypatch):
     row = run_point(("housner-block", True, {"b": -1.0}, 1.0, 5.0, 1.0, "adaptive", None, None, "grid"))
     assert row["status"] == "failed" and row["class"] == "failed" and "b" in row["message"]
     import rockslide.sweep.grid as grid
+    from rockslide.integrate import hybrid
 
-    real = grid.prepare
+    real_prepare, real_summarize = grid.prepare, hybrid.summarize
+    summaries = []
 
-    class Breaks:
-        """A run whose loop raises."""
+    def flaky_prepare(model, exc, *a, **k):
+        # the run prepared for a chunk's first task fails: the next task's run takes the chunk
+        if abs(exc.amplitude - 5.0) < 1e-9:
+            raise RuntimeError("injected failure in the set-up")
+        return real_prepare(model, exc, *a, **k)
 
-        def run_loop(self):
-            raise RuntimeError("injected failure in the loop")
+    class FlakySine(rs.Sine):
+        def pack(self, duration):
+            # an excitation the chunk's run cannot take
+            if abs(self.amplitude - 11.0) < 1e-9:
+                raise RuntimeError("injected failure in the excitation")
+            return super().pack(duration)
 
-    class BreaksLate:
-        """A run whose loop ends and whose finish raises."""
+    def flaky_summarize(*args):
+        # the third summary read (the chunk's second run; the first is the prepared run's)
+        summaries.append(args)
+        if len(summaries) == 3:
+            raise RuntimeError("injected failure in the reading")
+        return real_summarize(*args)
 
-        def run_loop(self):
-            pass
-
-        def finish(self):
-            raise RuntimeError("injected failure in the finish")
-
-    def flaky(model, exc, *a, **k):
-        # a failure in each of a chunk's three phases: setting up, the loops, finishing and reading
-        if abs(exc.amplitude - 11.0) < 1e-9:
-            raise RuntimeError("injected failure")
-        if abs(exc.amplitude - 8.0) < 1e-9:
-            return Breaks()
-        if abs(exc.amplitude - 14.0) < 1e-9:
-            return BreaksLate()
-        return real(model, exc, *a, **k)
-
-    monkeypatch.setattr(grid, "prepare", flaky)
-    monkeypatch.setattr(grid, "KEPT_RUNS", 0)  # every run prepared (none recycled): each meets flaky
+    monkeypatch.setattr(grid, "prepare", flaky_prepare)
+    monkeypatch.setattr(grid, "Sine", FlakySine)
+    monkeypatch.setattr(hybrid, "summarize", flaky_summarize)
     monkeypatch.setattr(grid, "_KEPT", {})
-    spec = SweepSpec("nozaki2009", False, {}, (0.5,), axis(5.0, 14.0, 3.0, "amplitude"), tol=0.5)
-    res = frequency_amplitude_map(spec, SerialExecutor())
-    failed = sorted((r for r in res.rows if r["class"] == "failed"), key=lambda r: r["amplitude"])
-    assert [r["amplitude"] for r in failed] == [8.0, 11.0, 14.0]
-    assert "injected failure in the loop" in failed[0]["message"] and "injected failure" in failed[1]["message"]
-    assert "injected failure in the finish" in failed[2]["message"]
-    assert all(r["status"] == "failed" and r["events"] == "[]" for r in failed)
-    ok = [r for r in res.rows if r["class"] != "failed"]
-    assert ok and all(r["status"] in ("completed", "overturned") for r in ok)
-    assert len([r for r in res.rows if r["kind"] == "grid"]) == 4
+    amplitudes = (5.0, 8.0, 11.0, 14.0, 17.0)
+    rows = grid.run_points([("nozaki2009", False, {}, 0.5, a, 10.0, "adaptive", None, None, "grid") for a in amplitudes])
+    assert [r["amplitude"] for r in rows] == list(amplitudes)
+    for r, what in zip(rows[::2], ("set-up", "excitation", "reading"), strict=True):
+        assert r["status"] == "failed" and r["class"] == "failed" and r["events"] == "[]"
+        assert r["message"] == f"RuntimeError: injected failure in the {what}"
+    monkeypatch.setattr(hybrid, "summarize", real_summarize)
+    for r in rows[1::2]:
+        res = rs.simulate(rs.preset("nozaki2009", slide=False), rs.Sine(r["amplitude"], 0.5), 10.0, save_dt=-1.0)
+        assert {k: r[k] for k in res.summary(events=False)} == res.summary(events=False)
+        assert r["events"] == res.events_json() and r["class"] in ("rocking", "overturned")
 
 
 def test_maps_run_together_equal_maps_run_alone_each_in_its_store(tmp_path):
@@ -403,9 +402,10 @@ def test_a_sweep_row_is_the_summary_of_simulate_with_its_defaults():
 
 
 def test_runs_kept_for_the_next_chunks_give_the_rows_of_runs_prepared_anew(monkeypatch):
-    # a chunk's runs are recycled by the next chunks of the same model and options: their rows
-    # are those of runs prepared for them, whatever ran in the recycled runs before (an
-    # overturning, a log filled several times, another excitation's frequency)
+    # a chunk's runs of one model and options run in one kept run, each from its start, and the
+    # next chunks of the same model and options run in it again: their rows are those of runs
+    # prepared for them, whatever ran in the kept run before (an overturning, a log filled and
+    # emptied in pauses, which the run's own loop goes on with, another excitation's frequency)
     import rockslide.sweep.grid as grid
     from rockslide.integrate import hybrid, loop
 
@@ -420,18 +420,28 @@ def test_runs_kept_for_the_next_chunks_give_the_rows_of_runs_prepared_anew(monke
 
     monkeypatch.setattr(grid, "_KEPT", {})
     monkeypatch.setattr(grid, "KEPT_RUNS", 0)
-    fresh = rows([tasks])
-    assert not grid._KEPT.get(("nozaki2009", True, "{}", 10.0, "adaptive", None, None))
+    fresh = rows([[task] for task in tasks])  # (each a run prepared for it)
+    assert not any(grid._KEPT.values())
     monkeypatch.setattr(grid, "KEPT_RUNS", 64)
-    first = rows([tasks[:4], tasks[4:]])
+    taken_over = []
+    real_take_over = hybrid._Run._take_over
+
+    def take_over(run, exc, *args):
+        taken_over.append(exc.amplitude)
+        return real_take_over(run, exc, *args)
+
+    monkeypatch.setattr(hybrid._Run, "_take_over", take_over)
+    by_model = sorted(tasks, key=lambda t: t[1])
+    first = rows([by_model[:5], by_model[5:]])  # (the first chunk has both models, each run in a chunk)
     kept = grid._KEPT[("nozaki2009", True, "{}", 10.0, "adaptive", None, None)]
-    assert len(kept) == 3  # the slide model's runs of the larger chunk, given back
+    assert len(kept) == 1 and len(grid._KEPT[("nozaki2009", False, "{}", 10.0, "adaptive", None, None)]) == 1
     assert all(not r.log_rows and not r.rows for r in kept)  # (a kept run holds its arrays only)
-    again = rows([tasks[::-1], tasks[1::2], tasks[::2]])  # recycled, in other orders
-    assert len(kept) == 5 and len(grid._KEPT[("nozaki2009", False, "{}", 10.0, "adaptive", None, None)]) == 3
+    again = rows([tasks[::-1], by_model[1::2], by_model[::2]])  # in the kept runs, in other orders
+    assert len(kept) == 1
     assert {r["class"] for r in fresh} == {"rest", "rocking", "overturned"} and max(r["n_impacts"] for r in fresh) > 20
     assert first == fresh
     assert again == sorted(fresh + fresh, key=lambda r: (r["model_slide"], r["frequency"]))
+    assert len(taken_over) >= 2  # (runs the compiled chunk left to their run's loop at a full log)
 
 
 def test_a_run_is_recycled_only_as_a_compiled_run_that_saves_no_states_started_inside_its_tipping_angle():

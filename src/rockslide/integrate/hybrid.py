@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import inspect
 import math
+import time
 from functools import cached_property, partial
 
 import numpy as np
@@ -133,6 +134,16 @@ def _written_arrays() -> tuple[tuple[np.ndarray, ...], dict[str, np.ndarray]]:
             views[name] = block[start:end] if shape is None else block[start:end].reshape(shape)
         blocks.append(block)
     return tuple(blocks), views
+
+
+#: where each written array lies in its block: name -> (block, start, end)
+_FIELDS = {name: (b, start, end) for b, (_, _, fields) in enumerate(_WRITTEN_LAYOUT) for name, start, end, _ in fields}
+
+
+def _field(name: str) -> slice:
+    """The slice of the written array ``name`` in its block (a view's columns in :class:`loop.Chunk`'s ``f_out``, ``i_out``)."""
+    _, start, end = _FIELDS[name]
+    return slice(start, end)
 
 
 #: the event rows of a run that logged none
@@ -344,6 +355,169 @@ class _Run:
         """Drop what the run's last life logged (its events, rows, records), as a run kept for
         :meth:`recycle` waits: it holds its arrays and no more."""
         self._clear()
+
+    def fits(self, exc_pack) -> bool:
+        """Whether :meth:`run_chunk` runs an excitation (its ``pack``) in this run's arrays: one of
+        its kind, with as many parameters and the same table and breakpoints as the run's."""
+        return (
+            exc_pack.kind == self.ekind
+            and exc_pack.par.shape == self.epar.shape
+            and _same(exc_pack.tab, self.etab)
+            and _same(exc_pack.breaks, self.breaks)
+        )
+
+    def run_chunk(self, excitations: list) -> list:
+        """Runs of this run's model and options, one for each excitation, each from the run's start:
+        what a sweep does with a chunk's runs.  For each, ``(summary, log, seconds)``:
+        :func:`summary_of` of the run and its share of the wall time, or the exception that
+        ended it (an excitation refused, say), or ``None`` where this run could not take it
+        (it can no longer be recycled): the caller prepares a run for it.
+
+        A recyclable run (see :meth:`recycle`).  The excitations that :meth:`fits` are run
+        by the compiled :func:`~rockslide.integrate.loop.run_chunk` in this run's arrays, without a
+        return to Python between them, and read from what it kept of each; a run it leaves to
+        Python (its log is full, its guards are due, an arithmetic error) is run again from its
+        start by :meth:`recycle` and this run's own loop, as are excitations that do not fit.
+        The same summaries and logs as runs prepared for each excitation.
+        """
+        if not self.recyclable():
+            raise ValueError("run_chunk: a compiled run that saves no states, started inside its tipping angle (see prepare)")
+        t_start = time.perf_counter()
+        out: list = [None] * len(excitations)
+        alone: list[int] = []  # run by recycle and the run's loop
+        batch: list[tuple[int, object]] = []  # (index, pack) of the runs of the compiled chunk
+        for i, exc in enumerate(excitations):
+            try:
+                pack = exc.pack(self.duration)
+                if not self.fits(pack):
+                    alone.append(i)
+                    continue
+                self._check_excitation(pack)
+                batch.append((i, pack))
+            except Exception as refused:  # (this run's; the others go on)
+                out[i] = refused
+        t_alone = 0.0
+        if batch:
+            ch = self._chunk([pack for _, pack in batch])
+            ch_t = tuple(ch)
+            n = len(batch)
+            while ch.pos[lp.CH_NEXT] < n:
+                error: ArithmeticError | None = None
+                try:
+                    code = lp.run_chunk(*self.call_args, ch_t)
+                except ArithmeticError as breakdown:
+                    code, error = lp.END_FAILED, breakdown
+                if error is None and code == lp.END_COMPLETED and ch.pos[lp.CH_NEXT] == n:
+                    break
+                # run j paused (or broke down): this run's loop goes on with it where it stopped
+                j = int(ch.pos[lp.CH_NEXT])
+                i, pack = batch[j]
+                t0 = time.perf_counter()
+                out[i] = self._take_over(excitations[i], pack, float(ch.max_step[j]), code, error)
+                t_alone += time.perf_counter() - t0
+                ch.pos[lp.CH_NEXT] = j + 1
+            weights = self._read_chunk(ch, [i for i, _ in batch], out)
+            # the chunk's time (the packs, the compiled runs, their reading) shared by their steps
+            seconds = (time.perf_counter() - t_start - t_alone) / max(sum(weights.values()), 1.0)
+            for i, w in weights.items():
+                summary, log, _ = out[i]
+                out[i] = summary, log, seconds * w
+        for i in alone:
+            out[i] = self._alone(excitations[i])
+        return out
+
+    def _chunk(self, packs: list) -> lp.Chunk:
+        """The :class:`~rockslide.integrate.loop.Chunk` of runs under the excitations ``packs`` (that :meth:`fits`)."""
+        n, lg, (fb, bb, ib) = len(packs), self.lg, self.blocks  # (the blocks of _WRITTEN, in its order)
+        f0, b0, i0 = self._initial
+        rows = n * lg.buf.shape[0]
+        return lp.Chunk(
+            fb, ib, bb, f0, i0, b0, np.array([p.par for p in packs]),
+            np.array([self.solver.step_bound(p.max_step) for p in packs]), self.guard.step_budget(0.0),
+            np.zeros(3, dtype=np.int64), np.full(n, -1, dtype=np.int64), np.empty((n, fb.shape[0])),
+            np.empty((n, ib.shape[0]), dtype=np.int64), np.empty((rows, lp.LG_WIDTH)), np.empty(rows, dtype=np.int64),
+            np.zeros(n + 1, dtype=np.int64), np.empty((n, lg.found.shape[0])), np.empty(n * lg.text.shape[0], dtype=np.uint8),
+            np.zeros(n + 1, dtype=np.int64),
+        )  # fmt: skip
+
+    def _take_over(self, exc, exc_pack, max_step: float, code: int, error: ArithmeticError | None):
+        """A run of the compiled chunk that paused with ``code`` (or broke down with ``error``), gone on
+        with by this run's loop where it stopped: ``(summary, log, seconds)`` or the exception that ended
+        it.  Its arrays are the run's; the rest is made for its excitation, as :meth:`recycle` makes it."""
+        t0 = time.perf_counter()
+        try:
+            self.__dict__.pop("chooser", None)
+            self.exc, self.exc_pack = exc, exc_pack  # (its parameters are in the Forcing's already)
+            self.ctl = self.ctl._replace(max_step=max_step)  # (with the budget the loop reads)
+            self.call_args = (*self.call_args[:6], tuple(self.ctl), *self.call_args[7:])
+            self._clear()
+            self._unrun()
+            self.y_last = self.y0
+            if error is not None:
+                self.outcome = self._breakdown(error)
+            else:
+                self.guard.start_clock()
+                try:
+                    self._loop_end = self._loop_compiled(code)
+                except ArithmeticError as exc:
+                    self.outcome = self._breakdown(exc)
+            self.finish()
+            summary, log = summary_of(self)
+        except Exception as exc:  # (this run's; the others go on)
+            return exc
+        return summary, log, time.perf_counter() - t0
+
+    def _alone(self, exc):
+        """A run of :meth:`run_chunk` in this run by :meth:`recycle` and its own loop: ``(summary, log, seconds)``,
+        the exception that ended it, or ``None`` (the run cannot be recycled)."""
+        if not self.recyclable():
+            return None
+        t0 = time.perf_counter()
+        try:
+            self.recycle(exc)
+            self.run_loop()
+            self.finish()
+            summary, log = summary_of(self)
+        except Exception as error:  # (this run's; the others go on)
+            return error
+        return summary, log, time.perf_counter() - t0
+
+    def _read_chunk(self, ch: lp.Chunk, which: list[int], out: list) -> dict[int, float]:
+        """Read the runs the compiled chunk ended into ``out[which[j]]`` (the others are read
+        already) as :meth:`finish` and :func:`summary_of` read a run: ``(summary, log, weight)``.
+        Returns the weights by index of ``out``: a run's steps (accepted and rejected), and one."""
+        model, sites = self.model, (*self.site_names, None)
+        done = [j for j, i in enumerate(which) if out[i] is None and ch.code[j] >= 0]
+        stats = ch.f_out[:, _field("stats")].tolist()
+        lps = ch.f_out[:, _field("lp")].tolist()
+        fails = ch.f_out[:, _field("fail")].tolist()
+        slips = ch.f_out[:, _field("y_last")][:, ISLIP].tolist()
+        reads = ch.i_out[:, _field("lg_read")].tolist()
+        codes, row_at, text_at = ch.code.tolist(), ch.row_at.tolist(), ch.text_at.tolist()
+        text = ch.text[: ch.pos[lp.CH_TEXT]].tobytes().decode("ascii")
+        weights = {}
+        for j in done:
+            st, lps_j = stats[j], lps[j]
+            try:
+                status, message, t_end = _end_outcome(model, codes[j], lps_j[lp.LP_T], fails[j])
+                if status != "failed":
+                    bad = _broken_invariant(st, model)
+                    if bad:
+                        status, message = "failed", bad
+                tn, ts = lps_j[lp.LP_T_NEG_LAMN], lps_j[lp.LP_T_STATIC]
+                run_stats = _stats_of(st, None if math.isnan(tn) else tn, None if math.isnan(ts) else ts, slips[j])
+                r0, r1 = row_at[j], row_at[j + 1]
+                rows = ch.rows[r0:r1] if r1 > r0 else _NO_EVENT_ROWS
+                _, bad_row, length = reads[j]
+                if bad_row == -1 and length >= 0:
+                    log = EventLog.read(rows, KINDS, sites, ch.found[j], ch.codes[r0:r1], text[text_at[j] : text_at[j + 1]])
+                else:
+                    log = EventLog(rows, KINDS, sites, text=True)  # (the loop did not read them: see _read_by_loop)
+                out[which[j]] = summarize(status, message, t_end, run_stats, log), log, None
+                weights[which[j]] = st[kn.ST_STEPS] + st[kn.ST_REJECTED] + 1.0
+            except Exception as error:  # (this run's; the others go on)
+                out[which[j]] = error
+        return weights
 
     @cached_property
     def anchor(self) -> np.ndarray:
@@ -571,12 +745,14 @@ class _Run:
             # (the buffers are written before they are read)
             self._initial: tuple[np.ndarray, ...] = tuple(b.copy() for b in self.blocks)
 
-    def _loop_compiled(self):
+    def _loop_compiled(self, code: int | None = None):
         """The compiled loop through its pauses to its end: ``(code, the message of a guard that
-        stopped it or None)``, for :meth:`_compiled_outcome`."""
+        stopped it or None)``, for :meth:`_compiled_outcome`; ``code``: the pause a call of the loop
+        made already (see :meth:`run_chunk`)."""
         args, lps = self.call_args, self.pr.lp
         while True:
-            code = lp.run_hybrid(*args)
+            if code is None:
+                code = lp.run_hybrid(*args)
             if code == lp.PAUSE_LOG:
                 self.flush_log()
             elif code == lp.PAUSE_ROWS:
@@ -590,6 +766,7 @@ class _Run:
                 lps[lp.LP_EVENT_BUDGET] = self.guard.event_budget(lps[lp.LP_EVENTS])
             else:
                 return code, None
+            code = None  # (the pause dealt with: the loop goes on)
 
     def _compiled_outcome(self, code, stopped):
         """The outcome of the compiled loop's end ``code`` (or of the guard message ``stopped``), its events kept."""
@@ -602,11 +779,7 @@ class _Run:
         self.t_static_limit = None if math.isnan(ts) else float(ts)
         if stopped:
             return "failed", stopped, t
-        if code == lp.END_COMPLETED:
-            return "completed", _completed(), t
-        if code == lp.END_OVERTURNED:
-            return "overturned", _overturned(t), t
-        return "failed", self.compiled_failure(self.pr.fail), t
+        return _end_outcome(self.model, code, t, self.pr.fail)
 
     def check_guard(self, events, t):
         """A guard's message if the run has reached one; otherwise the next step budget is set."""
@@ -615,17 +788,6 @@ class _Run:
         if stopped is None:
             self.ctl.budget[0] = self.guard.step_budget(steps)
         return stopped
-
-    def compiled_failure(self, fail) -> str:
-        kind, t = int(fail[lp.FL_KIND]), float(fail[lp.FL_T])
-        if kind == lp.FAIL_STEP:
-            return _step_failed(t, MODE_NAMES[int(fail[lp.FL_VALUE])])
-        if kind == lp.FAIL_STALL:
-            return _stalled(t)
-        if kind == lp.FAIL_IMPACTS:
-            return _unresolved(t)
-        outcome = BELOW_BASE if kind == lp.FAIL_BELOW_BASE else NONE_CONSISTENT
-        return failure_message(self.model, outcome, int(fail[lp.FL_SITE]), float(fail[lp.FL_VALUE]), t)
 
     def flush_log(self):
         """Keep the compiled loop's event rows (a copy: the loop writes its log again after a pause)."""
@@ -777,21 +939,7 @@ class _Run:
 
     def broken_invariant(self):
         """A message if the run broke the model's invariants (else ``None``)."""
-        s = self.stats
-        Mg = self.model.body.M * self.model.g
-        if s[kn.ST_PEN] > PEN_TOL:
-            return f"An open site went {s[kn.ST_PEN]:.3g} m below the base at t = {s[kn.ST_T_PEN]:.9g} s."
-        if s[kn.ST_PULL] > FORCE_TOL * Mg:
-            return f"A unilateral contact pulled with {s[kn.ST_PULL]:.3g} N at t = {s[kn.ST_T_PULL]:.9g} s."
-        if s[kn.ST_CONE] > FORCE_TOL * Mg:
-            return f"Friction exceeded its static limit by {s[kn.ST_CONE]:.3g} N at t = {s[kn.ST_T_CONE]:.9g} s."
-        residual = energy_residual(s)
-        if residual > ENERGY_TOL:
-            return (
-                f"The energy balance is off by {residual:.3g} of the energy exchanged (at most {ENERGY_TOL:g} allowed): "
-                "the steps did not resolve the motion (an excitation too fast for the model, or a chatter of impacts)."
-            )
-        return None
+        return _broken_invariant(self.stats, self.model)
 
     def initial(self, theta0, omega0):
         """Initial state: seated at rest, or tilted by ``theta0`` about one site with rate ``omega0``."""
@@ -910,6 +1058,49 @@ class _Run:
             self.touch_arm[j] = len(self.impact_times) > n_impacts or new.cs[j] != OPEN
             return new, y
         raise AssertionError(f"unknown event {k}")
+
+
+def _end_outcome(model, code: int, t: float, fail) -> tuple[str, str, float]:
+    """``(status, message, t_end)`` of a compiled loop that ended with ``code`` at ``t``
+    (``fail``: its ``Progress.fail`` slots)."""
+    if code == lp.END_COMPLETED:
+        return "completed", _completed(), t
+    if code == lp.END_OVERTURNED:
+        return "overturned", _overturned(t), t
+    kind, t_fail = int(fail[lp.FL_KIND]), float(fail[lp.FL_T])
+    if kind == lp.FAIL_STEP:
+        message = _step_failed(t_fail, MODE_NAMES[int(fail[lp.FL_VALUE])])
+    elif kind == lp.FAIL_STALL:
+        message = _stalled(t_fail)
+    elif kind == lp.FAIL_IMPACTS:
+        message = _unresolved(t_fail)
+    else:
+        outcome = BELOW_BASE if kind == lp.FAIL_BELOW_BASE else NONE_CONSISTENT
+        message = failure_message(model, outcome, int(fail[lp.FL_SITE]), float(fail[lp.FL_VALUE]), t_fail)
+    return "failed", message, t
+
+
+def _broken_invariant(s, model) -> str | None:
+    """A message if a run's statistics slots ``s`` show a broken invariant of the model (else ``None``)."""
+    Mg = model.body.M * model.g
+    if s[kn.ST_PEN] > PEN_TOL:
+        return f"An open site went {s[kn.ST_PEN]:.3g} m below the base at t = {s[kn.ST_T_PEN]:.9g} s."
+    if s[kn.ST_PULL] > FORCE_TOL * Mg:
+        return f"A unilateral contact pulled with {s[kn.ST_PULL]:.3g} N at t = {s[kn.ST_T_PULL]:.9g} s."
+    if s[kn.ST_CONE] > FORCE_TOL * Mg:
+        return f"Friction exceeded its static limit by {s[kn.ST_CONE]:.3g} N at t = {s[kn.ST_T_CONE]:.9g} s."
+    residual = energy_residual(s)
+    if residual > ENERGY_TOL:
+        return (
+            f"The energy balance is off by {residual:.3g} of the energy exchanged (at most {ENERGY_TOL:g} allowed): "
+            "the steps did not resolve the motion (an excitation too fast for the model, or a chatter of impacts)."
+        )
+    return None
+
+
+def _same(a: np.ndarray, b: np.ndarray) -> bool:
+    """Whether two arrays hold the same numbers (their bytes compared first: a few times faster)."""
+    return a.shape == b.shape and (a.size == 0 or a.tobytes() == b.tobytes() or bool(np.array_equal(a, b)))
 
 
 def _first_time(t, t_stat):
@@ -1087,17 +1278,22 @@ def _outcome(run: _Run, who: str) -> tuple[str, str, float]:
 
 def run_stats(run: _Run) -> dict:
     """The ``stats`` of an executed run's :class:`Result`: what its statistics slots and its loop recorded."""
-    st = run.stats.tolist()  # (the slots as Python floats, read once)
+    # (the slots as Python floats, read once)
+    return _stats_of(run.stats.tolist(), run.t_first_negative_lam_n, run.t_static_limit, float(run.y_last[ISLIP]))
+
+
+def _stats_of(st: list, t_negative_lam_n: float | None, t_static_limit: float | None, slip: float) -> dict:
+    """:func:`run_stats` of a run's statistics slots ``st`` (a list), the times its loop noted and its slip at the end."""
     return {
         "max_abs_theta": st[kn.ST_MAX_THETA],
         "t_max_abs_theta": st[kn.ST_T_MAX_THETA],
         "max_constraint_residual": st[kn.ST_RESIDUAL],
         "n_steps": st[kn.ST_STEPS],
         "n_rejected": st[kn.ST_REJECTED],
-        "t_first_negative_lam_n": _first_time(run.t_first_negative_lam_n, st[kn.ST_T_PULLED]),
-        "t_static_limit": run.t_static_limit,
+        "t_first_negative_lam_n": _first_time(t_negative_lam_n, st[kn.ST_T_PULLED]),
+        "t_static_limit": t_static_limit,
         "max_penetration": max(0.0, st[kn.ST_PEN]),
-        "slip_distance": float(run.y_last[ISLIP]),
+        "slip_distance": slip,
         "energy_residual": energy_residual(st),
     }
 

@@ -509,3 +509,100 @@ def run_hybrid(y, con_t, P, S, frc_t, tab_t, ctl_t, rec_t, rec_step_t, st_t, lg_
         if ctl.adaptive:
             h = kn.restart_step(st.h_first, br.tsub[kn.BR_H_PROPOSED], ws.before_cs, con.cs, y_e, y)
         lp[LP_H] = h
+
+
+class Chunk(NamedTuple):
+    """A chunk of runs of one model and options, run by :func:`run_chunk` in the arrays of one run.
+
+    The run's written arrays are three blocks ``fb``, ``ib``, ``bb`` (float, integer and
+    boolean: see ``hybrid._WRITTEN``), and ``f0``, ``i0``, ``b0`` what its start left in
+    them.  Run ``i`` has the excitation parameters ``par[i]`` (its ``Forcing.par``), the
+    largest step ``max_step[i]`` (its ``Control.max_step``) and, as every run, the step
+    budget ``budget`` at its start.  ``pos``: the next run (``CH_NEXT``), the event rows
+    and text bytes kept (``CH_ROWS``, ``CH_TEXT``).  What a run that ended leaves:
+    its end ``code[i]``; its blocks as they ended, ``f_out[i]`` and ``i_out[i]``; its
+    event rows ``rows[row_at[i]:row_at[i + 1]]`` with their ``codes``, their digest
+    ``found[i]`` and their events text ``text[text_at[i]:text_at[i + 1]]`` (see :class:`Log`;
+    ``row_at`` and ``text_at`` have a slot more than the runs).
+    """
+
+    fb: np.ndarray
+    ib: np.ndarray
+    bb: np.ndarray
+    f0: np.ndarray
+    i0: np.ndarray
+    b0: np.ndarray
+    par: np.ndarray
+    max_step: np.ndarray
+    budget: float
+    pos: np.ndarray
+    code: np.ndarray
+    f_out: np.ndarray
+    i_out: np.ndarray
+    rows: np.ndarray
+    codes: np.ndarray
+    row_at: np.ndarray
+    found: np.ndarray
+    text: np.ndarray
+    text_at: np.ndarray
+
+
+# Chunk.pos slots
+CH_NEXT, CH_ROWS, CH_TEXT = range(3)
+
+
+@njit(cache=True, inline="always")
+def _put(src, dst):
+    """``dst[:] = src`` for 1-D arrays of one length (an element loop, as :func:`_copy`)."""
+    for m in range(src.shape[0]):
+        dst[m] = src[m]
+
+
+@njit(cache=True, _nrt=False)
+def run_chunk(y, con_t, P, S, frc_t, tab_t, ctl_t, rec_t, rec_step_t, st_t, lg_t, pr_t, ch_t):
+    """Run the runs ``pos[CH_NEXT]..`` of a chunk (:class:`Chunk`) one after the other, each from
+    the run's start, with its own excitation, in the arrays of one run (its bundles as
+    :func:`run_hybrid` takes them); returns ``END_COMPLETED`` when all have ended, or the code of
+    the run ``pos[CH_NEXT]`` that paused (its rows, log or guards need Python: the caller runs
+    it again from its start by the run's own loop, then goes on with the next).
+
+    A run starts as the run's own start does after ``_Run.recycle``: the blocks as its start
+    left them, the excitation's parameters and largest step, the step budget; the same
+    results to the bit, without a return to Python between the runs.  The chunk keeps what
+    a run's row is read from (``code``, ``f_out``, ``i_out``, its event rows, digest and text).
+    """
+    ch, lg, ctl = Chunk(*ch_t), Log(*lg_t), kn.Control(*ctl_t)
+    par = frc_t[1]
+    n_runs = ch.code.shape[0]
+    for i in range(int(ch.pos[CH_NEXT]), n_runs):
+        ch.pos[CH_NEXT] = i
+        ch.row_at[i] = ch.pos[CH_ROWS]
+        ch.text_at[i] = ch.pos[CH_TEXT]
+        _put(ch.f0, ch.fb)
+        _put(ch.i0, ch.ib)
+        _put(ch.b0, ch.bb)
+        for m in range(par.shape[0]):
+            par[m] = ch.par[i, m]
+        ctl.budget[0] = ch.budget
+        ctl_i = (ctl.adaptive, ctl.rtol, ctl.atol, ch.max_step[i], ctl.h_min, ctl.n_sub, ctl.error_order, ctl.budget)
+        code = run_hybrid(y, con_t, P, S, frc_t, tab_t, ctl_i, rec_t, rec_step_t, st_t, lg_t, pr_t)
+        if code >= PAUSE_ROWS:
+            return code
+        ch.code[i] = code
+        _put(ch.fb, ch.f_out[i])
+        _put(ch.ib, ch.i_out[i])
+        n, at = int(lg.pos[0]), int(ch.pos[CH_ROWS])
+        for r in range(n):
+            ch.codes[at + r] = lg.codes[r]
+            for c in range(LG_WIDTH):
+                ch.rows[at + r, c] = lg.buf[r, c]
+        ch.pos[CH_ROWS] = at + n
+        ch.row_at[i + 1] = at + n
+        _put(lg.found, ch.found[i])
+        length, at = int(lg.read[2]), int(ch.pos[CH_TEXT])
+        for b in range(max(length, 0)):
+            ch.text[at + b] = lg.text[b]
+        ch.pos[CH_TEXT] = at + max(length, 0)
+        ch.text_at[i + 1] = ch.pos[CH_TEXT]
+    ch.pos[CH_NEXT] = n_runs
+    return END_COMPLETED

@@ -154,80 +154,99 @@ def _kept(options: tuple) -> list:
 
 
 def run_points(tasks: list) -> list[dict]:
-    """The rows of :func:`run_point` for a chunk of tasks, in order, made in three phases.
+    """The rows of :func:`run_point` for a chunk of tasks, in order.
 
-    The runs are all prepared (checks, arrays, starts), then their loops
-    run one after the other (``run_loop``), then all are finished and read
-    into rows: each phase's Python code stays in the processor's caches,
-    which a compiled run between two would have taken (the Python work of
-    a sweep's run is about a third less).  A row's ``wall_time`` adds up
-    its own parts of the three phases.
-
-    The runs of a chunk are kept for the next chunks of the same model and
-    options, which run them again under their excitations
-    (:meth:`~rockslide.integrate.hybrid._Run.recycle`: the same results as
-    runs prepared anew, without making their arrays again).
+    Consecutive tasks of one model and options run as one chunk of a run
+    kept by this process (:meth:`~rockslide.integrate.hybrid._Run.run_chunk`:
+    the compiled loops one after the other, each from the run's start, and
+    their rows read together); the first chunk of a model and options
+    prepares that run for its first task.  Runs are kept for the next
+    chunks of the same model and options; two chunks running at once (in
+    threads) never share one.  A row's ``wall_time`` is its share of its
+    chunk's time, by its steps.
     """
     rows: list[dict] = []
-    runs: list = []  # each run prepared, or the exception that ended it
-    times: list[float] = []
-    taken: list[tuple] = []  # (options, run) of the kept runs this chunk uses, given back at its end
-    for task in tasks:
-        name, slide, overrides, f, a, duration, method, rtol, dt, kind = task
-        row = {"frequency": f, "amplitude": a, "kind": kind}
-        t0 = time.perf_counter()
+    i = 0
+    while i < len(tasks):
+        options = _options_of(tasks[i])
+        j = i + 1
+        while j < len(tasks) and _options_of(tasks[j]) == options:
+            j += 1
+        rows += _run_group(tasks[i:j], options)
+        i = j
+    return rows
+
+
+def _options_of(task: tuple) -> tuple:
+    """What a run kept for a task depends on: the model and the run's options (all but the excitation)."""
+    name, slide, overrides, _, _, duration, method, rtol, dt, _ = task
+    return (name, slide, _overrides_key(overrides), duration, method, rtol, dt)
+
+
+def _run_group(tasks: list, options: tuple) -> list[dict]:
+    """The rows of tasks of one model and options (see :func:`run_points`)."""
+    name, slide, overrides, duration, method, rtol, dt = options
+    rows = [{"frequency": task[3], "amplitude": task[4], "kind": task[9]} for task in tasks]
+    results: list = [None] * len(tasks)
+    t0 = time.perf_counter()
+    try:
+        model, columns = _model_of(name, slide, overrides)
+        excitations: list = [None] * len(tasks)
+        for k, task in enumerate(tasks):
+            try:
+                excitations[k] = Sine(task[4], task[3])
+            except Exception as exc:  # a failed run is recorded, never stops a sweep
+                results[k] = exc
+        todo = [k for k in range(len(tasks)) if results[k] is None]
         try:
-            options = (name, slide, _overrides_key(overrides), duration, method, rtol, dt)
-            model, columns = _model_of(*options[:3])
-            row.update(columns)
-            exc = Sine(a, f)
-            try:
-                run = _kept(options).pop()
-            except IndexError:
-                run = None
-            if run is not None:
-                run.recycle(exc)
-            else:
-                run = prepare(model, exc, duration, method=method, rtol=rtol, dt=dt, save_dt=-1.0)
-            taken.append((options, run))
-            runs.append(run)
-        except Exception as exc:  # a failed run is recorded, never stops a sweep
-            runs.append(exc)
-        rows.append(row)
-        times.append(time.perf_counter() - t0)
-    for i, run in enumerate(runs):
-        if not isinstance(run, Exception):
-            t0 = time.perf_counter()
-            try:
-                run.run_loop()
-            except Exception as exc:  # (as above)
-                runs[i] = exc
-            times[i] += time.perf_counter() - t0
-    for row, task, run, t in zip(rows, tasks, runs, times, strict=True):
-        t0 = time.perf_counter()
-        if isinstance(run, Exception):
-            _failed(row, run)
+            run = _kept(options).pop()
+        except IndexError:
+            run = None
+        while todo and run is None:
+            # a run of its own for the first task, then the run of the others
+            k = todo.pop(0)
+            run, results[k] = _prepared(model, excitations[k], duration, method, rtol, dt)
+            run = run if run is not None and run.recyclable() else None
+        if todo:
+            for k, result in zip(todo, run.run_chunk([excitations[k] for k in todo]), strict=True):
+                # (None: the run could not take it, one of its own)
+                results[k] = result if result is not None else _prepared(model, excitations[k], duration, method, rtol, dt)[1]
+        if run is not None:
+            kept = _kept(options)
+            if len(kept) < KEPT_RUNS and run.recyclable():
+                run.park()
+                kept.append(run)
+    except Exception as exc:  # (as above: the group's model, say)
+        results = [exc if r is None else r for r in results]
+        columns = {}
+    failed_seconds = (time.perf_counter() - t0) / len(tasks)  # (a failed run's wall time: an equal share)
+    for row, task, result in zip(rows, tasks, results, strict=True):
+        row.update(columns)
+        if isinstance(result, Exception):
+            _failed(row, result)
+            wall = failed_seconds
         else:
-            try:
-                run.finish()
-                s, log = summary_of(run)  # (its keys are SUMMARY_KEYS)
-                row.update(s)
-                row["events"] = log.json()
-                row["class"] = classify(s)
-            except Exception as exc:  # (as above)
-                _failed(row, exc)
+            s, log, wall = result
+            row.update(s)  # (its keys are SUMMARY_KEYS)
+            row["events"] = log.json()
+            row["class"] = classify(s)
         duration, method, rtol, dt = task[5:9]
         row.update({"duration": duration, "method": method, "rtol": rtol, "dt": dt, "version": __version__})
-        row["wall_time"] = t + time.perf_counter() - t0
-    # given back: the runs that ran as runs do (not one an unexpected error stopped), started
-    # inside their tipping angle (see _Run.recycle)
-    done = {id(run) for run in runs if not isinstance(run, Exception)}
-    for options, run in taken:
-        kept = _kept(options)
-        if len(kept) < KEPT_RUNS and id(run) in done and run.recyclable():
-            run.park()
-            kept.append(run)
+        row["wall_time"] = wall
     return rows
+
+
+def _prepared(model, exc, duration, method, rtol, dt) -> tuple:
+    """A run prepared for ``exc`` and executed: ``(run, (summary, log, seconds))``, or ``(None, the
+    exception that ended it)``."""
+    t0 = time.perf_counter()
+    try:
+        run = prepare(model, exc, duration, method=method, rtol=rtol, dt=dt, save_dt=-1.0)
+        run.execute()
+        summary, log = summary_of(run)
+    except Exception as error:  # a failed run is recorded, never stops a sweep
+        return None, error
+    return run, (summary, log, time.perf_counter() - t0)
 
 
 def _rocks(row) -> bool:

@@ -99,11 +99,14 @@ class ExplicitRK:
         if not (isinstance(self.n_sub, int) and 0 <= self.n_sub <= N_SUB_MAX):
             # (the compiled loop's work arrays, on its stack, are sized by it)
             raise ParameterError("n_sub", self.n_sub, f"an integer from 0 to {N_SUB_MAX}")
-        max_step = min(self.max_step, excitation_step) if self.adaptive else math.inf
         return Control(
-            bool(self.adaptive), float(self.rtol), float(self.atol), float(max_step), H_MIN, int(self.n_sub),
+            bool(self.adaptive), float(self.rtol), float(self.atol), self.step_bound(excitation_step), H_MIN, int(self.n_sub),
             float(self.error_order), np.array([math.inf]),
         )  # fmt: skip
+
+    def step_bound(self, excitation_step: float) -> float:
+        """The largest step under an excitation's step bound (``Control.max_step``)."""
+        return float(min(self.max_step, excitation_step)) if self.adaptive else math.inf
 
     def check_tolerances(self) -> None:
         """Refuse the settings of an adaptive method that no run can use."""
