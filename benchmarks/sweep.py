@@ -106,7 +106,7 @@ def main():
     if args.repeats < 1:
         ap.error(f"--repeats: {args.repeats} given, at least 1 allowed")
     spec = SweepSpec("nozaki2009", True, {}, axis(0.3, 1.5, 0.3, "f"), axis(5.0, 30.0, 0.5, "A"), tol=0.01)
-    frequency_amplitude_map(SweepSpec("nozaki2009", True, {}, (1.0,), (6.0,), tol=1.0))  # compile
+    frequency_amplitude_map(SweepSpec("nozaki2009", True, {}, (1.0,), (6.0, 7.0), tol=1.0))  # compile (and load a chunk's kernel)
     rows = []
     for name, ex in (("serial", SerialExecutor()), (f"local x{args.workers}", LocalExecutor(args.workers))):
         with tempfile.TemporaryDirectory() as d:

@@ -436,7 +436,16 @@ def test_runs_kept_for_the_next_chunks_give_the_rows_of_runs_prepared_anew(monke
     kept = grid._KEPT[("nozaki2009", True, "{}", 10.0, "adaptive", None, None)]
     assert len(kept) == 1 and len(grid._KEPT[("nozaki2009", False, "{}", 10.0, "adaptive", None, None)]) == 1
     assert all(not r.log_rows and not r.rows for r in kept)  # (a kept run holds its arrays only)
-    again = rows([tasks[::-1], by_model[1::2], by_model[::2]])  # in the kept runs, in other orders
+    # in the kept runs, in other orders, with room for one full log in a chunk's buffers (read and
+    # emptied between runs: loop.CHUNK_FULL)
+    monkeypatch.setattr(hybrid, "CHUNK_LOGS", 1)
+    for run in (*kept, *grid._KEPT[("nozaki2009", False, "{}", 10.0, "adaptive", None, None)]):
+        del run._chunk_logs
+    reads = []
+    real_read = hybrid._Run._read_chunk
+    monkeypatch.setattr(hybrid._Run, "_read_chunk", lambda run, ch, *a: reads.append(a[-2:]) or real_read(run, ch, *a))
+    again = rows([tasks[::-1], by_model[1::2], by_model[::2]])
+    assert any(start > 0 for start, _ in reads)  # (read in parts)
     assert len(kept) == 1
     assert {r["class"] for r in fresh} == {"rest", "rocking", "overturned"} and max(r["n_impacts"] for r in fresh) > 20
     assert first == fresh

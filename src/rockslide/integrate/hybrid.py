@@ -68,8 +68,9 @@ BUF_ROWS = 4096
 SAVE_DT_ADAPTIVE = 5e-3
 #: a run keeps at most this many saved states (about 200 MB)
 MAX_SAVED_ROWS = 1_000_000
-#: rows of the compiled loop's event log
-LOG_ROWS = 512
+#: rows of the compiled loop's event log (a run of a sweep's chunk whose events fill it is gone on
+#: with in Python: see _Run.run_chunk; the paper's maps log at most some 2000 events a run)
+LOG_ROWS = 2048
 #: invariants of a run: a unilateral contact pulling, or friction beyond its
 #: cone, by this fraction of M g (an open site below the base: PEN_TOL)
 FORCE_TOL = 1e-8
@@ -144,6 +145,10 @@ def _field(name: str) -> slice:
     """The slice of the written array ``name`` in its block (a view's columns in :class:`loop.Chunk`'s ``f_out``, ``i_out``)."""
     _, start, end = _FIELDS[name]
     return slice(start, end)
+
+
+#: the event logs a run's chunks keep at most (full ones; see _Run._chunk)
+CHUNK_LOGS = 4
 
 
 #: the event rows of a run that logged none
@@ -400,7 +405,7 @@ class _Run:
         if batch:
             ch = self._chunk([pack for _, pack in batch])
             ch_t = tuple(ch)
-            n = len(batch)
+            n, which, weights, read = len(batch), [i for i, _ in batch], {}, 0
             while ch.pos[lp.CH_NEXT] < n:
                 error: ArithmeticError | None = None
                 try:
@@ -409,6 +414,12 @@ class _Run:
                     code, error = lp.END_FAILED, breakdown
                 if error is None and code == lp.END_COMPLETED and ch.pos[lp.CH_NEXT] == n:
                     break
+                if error is None and code == lp.CHUNK_FULL:
+                    # the runs ended are read, and their logs' room is the next runs'
+                    weights.update(self._read_chunk(ch, which, out, read, int(ch.pos[lp.CH_NEXT])))
+                    read = int(ch.pos[lp.CH_NEXT])
+                    ch.pos[lp.CH_ROWS] = ch.pos[lp.CH_TEXT] = 0
+                    continue
                 # run j paused (or broke down): this run's loop goes on with it where it stopped
                 j = int(ch.pos[lp.CH_NEXT])
                 i, pack = batch[j]
@@ -416,7 +427,7 @@ class _Run:
                 out[i] = self._take_over(excitations[i], pack, float(ch.max_step[j]), code, error)
                 t_alone += time.perf_counter() - t0
                 ch.pos[lp.CH_NEXT] = j + 1
-            weights = self._read_chunk(ch, [i for i, _ in batch], out)
+            weights.update(self._read_chunk(ch, which, out, read, n))
             # the chunk's time (the packs, the compiled runs, their reading) shared by their steps
             seconds = (time.perf_counter() - t_start - t_alone) / max(sum(weights.values()), 1.0)
             for i, w in weights.items():
@@ -427,17 +438,30 @@ class _Run:
         return out
 
     def _chunk(self, packs: list) -> lp.Chunk:
-        """The :class:`~rockslide.integrate.loop.Chunk` of runs under the excitations ``packs`` (that :meth:`fits`)."""
+        """The :class:`~rockslide.integrate.loop.Chunk` of runs under the excitations ``packs`` (that :meth:`fits`).
+
+        Its event rows, codes and text go to buffers kept with the run for its next chunks (made
+        once, not for each chunk), with room for ``CHUNK_LOGS`` full logs: some 160 runs of the
+        paper's maps, whose runs log 50 events on average; a chunk's reading takes copies of
+        what it keeps of them.
+        """
         n, lg, (fb, bb, ib) = len(packs), self.lg, self.blocks  # (the blocks of _WRITTEN, in its order)
         f0, b0, i0 = self._initial
-        rows = n * lg.buf.shape[0]
+        kept = self.__dict__.get("_chunk_logs")
+        if kept is None:
+            rows = CHUNK_LOGS * lg.buf.shape[0]
+            kept = self._chunk_logs = (
+                np.empty((rows, lp.LG_WIDTH)),
+                np.empty(rows, dtype=np.int64),
+                np.empty(CHUNK_LOGS * lg.text.shape[0], dtype=np.uint8),
+            )
+        rows_out, codes_out, text_out = kept
         return lp.Chunk(
             fb, ib, bb, f0, i0, b0, np.array([p.par for p in packs]),
             np.array([self.solver.step_bound(p.max_step) for p in packs]), self.guard.step_budget(0.0),
             np.zeros(3, dtype=np.int64), np.full(n, -1, dtype=np.int64), np.empty((n, fb.shape[0])),
-            np.empty((n, ib.shape[0]), dtype=np.int64), np.empty((rows, lp.LG_WIDTH)), np.empty(rows, dtype=np.int64),
-            np.zeros(n + 1, dtype=np.int64), np.empty((n, lg.found.shape[0])), np.empty(n * lg.text.shape[0], dtype=np.uint8),
-            np.zeros(n + 1, dtype=np.int64),
+            np.empty((n, ib.shape[0]), dtype=np.int64), rows_out, codes_out, np.zeros(n + 1, dtype=np.int64),
+            np.empty((n, lg.found.shape[0])), text_out, np.zeros(n + 1, dtype=np.int64),
         )  # fmt: skip
 
     def _take_over(self, exc, exc_pack, max_step: float, code: int, error: ArithmeticError | None):
@@ -482,12 +506,12 @@ class _Run:
             return error
         return summary, log, time.perf_counter() - t0
 
-    def _read_chunk(self, ch: lp.Chunk, which: list[int], out: list) -> dict[int, float]:
-        """Read the runs the compiled chunk ended into ``out[which[j]]`` (the others are read
-        already) as :meth:`finish` and :func:`summary_of` read a run: ``(summary, log, weight)``.
+    def _read_chunk(self, ch: lp.Chunk, which: list[int], out: list, start: int, stop: int) -> dict[int, float]:
+        """Read the runs ``start..stop`` the compiled chunk ended into ``out[which[j]]`` (the others
+        are read already) as :meth:`finish` and :func:`summary_of` read a run: ``(summary, log, weight)``.
         Returns the weights by index of ``out``: a run's steps (accepted and rejected), and one."""
         model, sites = self.model, (*self.site_names, None)
-        done = [j for j, i in enumerate(which) if out[i] is None and ch.code[j] >= 0]
+        done = [j for j in range(start, stop) if out[which[j]] is None and ch.code[j] >= 0]
         stats = ch.f_out[:, _field("stats")].tolist()
         lps = ch.f_out[:, _field("lp")].tolist()
         fails = ch.f_out[:, _field("fail")].tolist()
@@ -507,10 +531,11 @@ class _Run:
                 tn, ts = lps_j[lp.LP_T_NEG_LAMN], lps_j[lp.LP_T_STATIC]
                 run_stats = _stats_of(st, None if math.isnan(tn) else tn, None if math.isnan(ts) else ts, slips[j])
                 r0, r1 = row_at[j], row_at[j + 1]
-                rows = ch.rows[r0:r1] if r1 > r0 else _NO_EVENT_ROWS
+                rows = ch.rows[r0:r1].copy() if r1 > r0 else _NO_EVENT_ROWS  # (the buffer is the next chunk's)
                 _, bad_row, length = reads[j]
                 if bad_row == -1 and length >= 0:
-                    log = EventLog.read(rows, KINDS, sites, ch.found[j], ch.codes[r0:r1], text[text_at[j] : text_at[j + 1]])
+                    codes_j = ch.codes[r0:r1].copy()
+                    log = EventLog.read(rows, KINDS, sites, ch.found[j], codes_j, text[text_at[j] : text_at[j + 1]])
                 else:
                     log = EventLog(rows, KINDS, sites, text=True)  # (the loop did not read them: see _read_by_loop)
                 out[which[j]] = summarize(status, message, t_end, run_stats, log), log, None

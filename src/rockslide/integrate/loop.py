@@ -519,7 +519,8 @@ class Chunk(NamedTuple):
     them.  Run ``i`` has the excitation parameters ``par[i]`` (its ``Forcing.par``), the
     largest step ``max_step[i]`` (its ``Control.max_step``) and, as every run, the step
     budget ``budget`` at its start.  ``pos``: the next run (``CH_NEXT``), the event rows
-    and text bytes kept (``CH_ROWS``, ``CH_TEXT``).  What a run that ended leaves:
+    and text bytes kept (``CH_ROWS``, ``CH_TEXT``) in the buffers ``rows``, ``codes`` and
+    ``text`` (which a few runs' full logs fill: see ``CHUNK_FULL``).  What a run that ended leaves:
     its end ``code[i]``; its blocks as they ended, ``f_out[i]`` and ``i_out[i]``; its
     event rows ``rows[row_at[i]:row_at[i + 1]]`` with their ``codes``, their digest
     ``found[i]`` and their events text ``text[text_at[i]:text_at[i + 1]]`` (see :class:`Log`;
@@ -549,6 +550,9 @@ class Chunk(NamedTuple):
 
 # Chunk.pos slots
 CH_NEXT, CH_ROWS, CH_TEXT = range(3)
+#: what run_chunk returns when its buffers may not hold the next run's log: read the runs ended
+#: (``pos[CH_NEXT]`` on), empty the buffers (``pos[CH_ROWS] = pos[CH_TEXT] = 0``), call again
+CHUNK_FULL = 6
 
 
 @njit(cache=True, inline="always")
@@ -562,9 +566,10 @@ def _put(src, dst):
 def run_chunk(y, con_t, P, S, frc_t, tab_t, ctl_t, rec_t, rec_step_t, st_t, lg_t, pr_t, ch_t):
     """Run the runs ``pos[CH_NEXT]..`` of a chunk (:class:`Chunk`) one after the other, each from
     the run's start, with its own excitation, in the arrays of one run (its bundles as
-    :func:`run_hybrid` takes them); returns ``END_COMPLETED`` when all have ended, or the code of
-    the run ``pos[CH_NEXT]`` that paused (its rows, log or guards need Python: the caller runs
-    it again from its start by the run's own loop, then goes on with the next).
+    :func:`run_hybrid` takes them); returns ``END_COMPLETED`` when all have ended, the code of
+    the run ``pos[CH_NEXT]`` that paused (its rows, log or guards need Python: the caller's
+    loop goes on with it where it stopped, then the caller with the next run), or
+    ``CHUNK_FULL`` before a run whose log the buffers may not hold.
 
     A run starts as the run's own start does after ``_Run.recycle``: the blocks as its start
     left them, the excitation's parameters and largest step, the step budget; the same
@@ -576,6 +581,8 @@ def run_chunk(y, con_t, P, S, frc_t, tab_t, ctl_t, rec_t, rec_step_t, st_t, lg_t
     n_runs = ch.code.shape[0]
     for i in range(int(ch.pos[CH_NEXT]), n_runs):
         ch.pos[CH_NEXT] = i
+        if ch.pos[CH_ROWS] + lg.buf.shape[0] > ch.rows.shape[0] or ch.pos[CH_TEXT] + lg.text.shape[0] > ch.text.shape[0]:
+            return CHUNK_FULL
         ch.row_at[i] = ch.pos[CH_ROWS]
         ch.text_at[i] = ch.pos[CH_TEXT]
         _put(ch.f0, ch.fb)

@@ -132,10 +132,10 @@ def _all_plain(rows: list[dict]) -> bool:
     """Whether every row is :func:`_plain`, found for all of them together (a few times faster
     than row by row: the types of all values in one pass, the floats finite if their sum is, the
     keys of each distinct set of them, a sweep's rows having one)."""
-    values = list(chain.from_iterable(row.values() for row in rows))
+    values = list(chain.from_iterable(map(dict.values, rows)))
     return (
         _PLAIN_TYPES.issuperset(map(type, values))
-        and all(_TEXT_ONLY.issuperset(map(type, keys)) for keys in {tuple(row) for row in rows})
+        and all(_TEXT_ONLY.issuperset(map(type, keys)) for keys in set(map(tuple, rows)))
         and math.isfinite(sum(filter(_is_float, values)))
     )
 
