@@ -322,7 +322,7 @@ class _Run:
 
     def recycle(self, exc) -> None:
         """This run once more from its start, under the excitation ``exc`` (its model and options
-        as they were): what a sweep does with a chunk's runs for the next chunk's.
+        as they were): what :meth:`run_chunk` does with an excitation its compiled chunk does not take.
 
         A compiled run that started inside its tipping angle and was not
         asked to save states (checked: else :class:`ValueError`); its arrays
@@ -642,11 +642,9 @@ class _Run:
     def start(self, theta0, omega0):
         """The initial state and, for the compiled loop, its bundles: everything of a run before its loop.
 
-        Apart from :meth:`execute` so that a sweep makes the starts of a chunk
-        of runs together, then runs their loops, then reads their results
-        (each phase's Python code then stays in the processor's caches, which
-        a compiled loop in between would have taken).  A bad ``theta0`` is
-        refused here (:class:`~rockslide.errors.ParameterError`).
+        Apart from :meth:`execute` so that a run can be prepared before it is
+        run (:func:`prepare`).  A bad ``theta0`` is refused here
+        (:class:`~rockslide.errors.ParameterError`).
         """
         self._unrun()
         try:
@@ -679,11 +677,11 @@ class _Run:
         """The run's loop from its :meth:`start` (once: a second call does nothing); what it leaves
         is read by :meth:`finish`.
 
-        Apart from :meth:`finish` so that a sweep runs the loops of a chunk's
-        runs one after the other, with only the calls and their pauses'
-        Python work between them (the first Python after a compiled loop
-        finds the processor's caches taken by it, and its work then costs
-        several times as much).
+        Apart from :meth:`finish` so that the loops of several runs can run one
+        after the other, their results read afterwards (the first Python after a
+        compiled loop finds the processor's caches taken by it, and its work then
+        costs several times as much; a sweep's chunk goes further, see
+        :meth:`run_chunk`).
         """
         self.guard.start_clock()
         try:
@@ -1273,8 +1271,8 @@ def prepare(model, excitation, duration, **options) -> _Run:
     """:func:`simulate`'s run of the same arguments (its defaults where not given), checked and
     started but not run: ``run.execute()``, then :func:`result_of`.
 
-    (A sweep prepares a chunk of runs, runs their loops, then finishes
-    and reads each: see :meth:`_Run.start` and :meth:`_Run.run_loop`.)
+    (A sweep prepares a run for a chunk's first task, then runs the chunk's
+    other tasks in it: see :meth:`_Run.run_chunk`.)
     """
     unknown = options.keys() - _OPTIONS.keys()
     if unknown:
