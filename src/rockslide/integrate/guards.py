@@ -17,9 +17,10 @@ from dataclasses import dataclass
 from ..errors import ParameterError
 
 #: the loops pause for a check at most this many steps (accepted and rejected) and events apart:
-#: some hundredths of a second of work, and a pause costs microseconds
+#: some hundredths of a second of work, and a pause costs microseconds (and, in a sweep's
+#: chunk, its run's return to Python: the paper's maps log at most some 2000 events a run)
 CHECK_STEPS = 5_000
-CHECK_EVENTS = 500
+CHECK_EVENTS = 5_000
 #: defaults far beyond an ordinary run (a 10-s run takes hundreds of steps and
 #: tens of events; the paper's rk4 run at 1e-6 s, ten million steps)
 MAX_STEPS = 20_000_000
