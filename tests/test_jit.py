@@ -92,6 +92,27 @@ def test_an_interrupted_first_compilation_leaves_the_kernel_to_compile_for_its_s
     assert kernel.signatures == [(numba.float64,)]
 
 
+@pytest.mark.parametrize("declared", [True, False], ids=["signature", "lazy"])
+def test_a_kernel_without_a_python_entry_serves_kernels_and_refuses_a_call_from_python(numba_cache, declared):
+    from rockslide import _jit
+
+    def twice(x):
+        return 2.0 * x
+
+    args = ("f8(f8)",) if declared else ()
+    inner = _jit.njit(*args, cache=True, python=False)(twice)
+    outer = _jit.njit(cache=True)(lambda x: inner(x) + 1.0)
+    assert outer(3.0) == 7.0  # (compiled, with its callee, for a float)
+    with pytest.raises(TypeError, match="twice is a kernel called by other kernels only"):
+        inner(3.0)  # (its compiled version has no Python entry: refused, not called)
+    again = _jit.njit(*args, cache=True, python=False)(twice)  # as a later process makes it: from the cache
+    assert _jit.njit(cache=True)(lambda x: again(x) - 1.0)(3.0) == 5.0
+    with pytest.raises(TypeError, match="called by other kernels only"):
+        again(1.0)
+    with pytest.raises(ValueError, match="cache=True"):
+        _jit.njit(python=False)(twice)
+
+
 def test_the_package_imports_with_numba_s_jit_disabled(tmp_path):
     env = dict(os.environ, NUMBA_DISABLE_JIT="1", ROCKSLIDE_COMPILE_HELPER="0", NUMBA_CACHE_DIR=str(tmp_path))
     code = "import rockslide._jit as j; f = j.njit('f8(f8)', cache=True)(lambda x: 2.0 * x); print(f(2))"

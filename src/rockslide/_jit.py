@@ -1,6 +1,7 @@
 """The one place the kernels are compiled from: Numba's ``njit``.
 
-A wrapper, not a new decorator: it passes every argument on, with three
+A wrapper, not a new decorator: it passes every argument on (but its own
+``python``, below), with three
 defaults of Numba's options (the first two private) kept here, outside the
 type checker's view of Numba's public signature: ``_nrt=False`` where a kernel asks for it
 (a kernel that allocates nothing on the heap, compiled without Numba's
@@ -26,6 +27,13 @@ inherits ``forceinline`` into the callees it compiles while compiling a
 kernel that has it, and would inline the switches and impact laws such a
 kernel reaches into every caller (twice the compilation): the explicit
 default ``forceinline=False`` stops that.
+
+A kernel that only other kernels call is marked ``python=False``: it is
+compiled without Numba's Python entry (the wrapper that unboxes a call's
+arguments from Python objects, lowered and optimised with every kernel:
+a first compilation in one process took 0.95 of its time without the 70
+such entries, both versions compiled at once, three times), and a call
+from Python is refused (:class:`_NoEntry`).
 
 A cached kernel with declared signatures is compiled (or loaded from the
 cache) for them when it is first needed, not at import: a process loads
@@ -147,14 +155,44 @@ class _Deferred(CPUDispatcher):
         return super()._reduce_states()  # type: ignore[misc]
 
 
+class _NoEntry:
+    """A kernel compiled without Numba's Python entry (``njit(..., python=False)``): called by
+    other kernels only.  Its compiled versions are not offered to a call from Python (which
+    would find no entry there): such a call is refused with :class:`TypeError`."""
+
+    def add_overload(self, cres: Any) -> None:
+        self.overloads[tuple(cres.signature.args)] = cres  # type: ignore[attr-defined]
+
+    def _compile_for_args(self, *args: Any, **kws: Any) -> Any:
+        name = self.py_func.__qualname__  # type: ignore[attr-defined]
+        raise TypeError(f"{name} is a kernel called by other kernels only (compiled with python=False)")
+
+    # (what Numba's dispatcher calls for a frozen kernel that no compiled version matches)
+    _explain_matching_error = _compile_for_args
+
+
+class _Internal(_NoEntry, CPUDispatcher):
+    pass
+
+
+class _InternalDeferred(_NoEntry, _Deferred):
+    pass
+
+
 def njit(*args: Any, **kwargs: Any) -> Any:
-    """``numba.njit(*args, **kwargs)``."""
+    """``numba.njit(*args, **kwargs)``; ``python=False``: a kernel that only other kernels call,
+    compiled without a Python entry (see :class:`_NoEntry`)."""
     kwargs.setdefault("no_cfunc_wrapper", True)
     kwargs.setdefault("forceinline", False)  # (set, so that no callee inherits it: see above)
+    python = kwargs.pop("python", True)
+    if not python:
+        if not kwargs.get("cache"):
+            raise ValueError("njit(python=False) needs cache=True (a kernel compiled lazily, without an entry)")
+        kwargs["no_cpython_wrapper"] = True
     folder = _cache.claims_folder
     func = args[0] if args and callable(args[0]) else None
     sigs = None if func is not None or not args else args[0]
-    if not kwargs.get("cache") or (folder is None and sigs is None):
+    if python and (not kwargs.get("cache") or (folder is None and sigs is None)):
         return _njit(*args, **kwargs)
 
     def make(f: Any) -> Any:
@@ -171,8 +209,10 @@ def njit(*args: Any, **kwargs: Any) -> Any:
             # compiled for its signatures when first needed, not here: most are only ever
             # called by other kernels, and on a first compilation the two processes would
             # both meet every such kernel at import, in the same order, one waiting on the other
-            disp.__class__ = _Deferred
+            disp.__class__ = _Deferred if python else _InternalDeferred
             disp._declared = sigs if isinstance(sigs, list) else [sigs]  # type: ignore[attr-defined]
+        elif not python:
+            disp.__class__ = _Internal
         return disp
 
     return make(func) if func is not None else make

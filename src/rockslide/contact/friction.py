@@ -15,7 +15,7 @@ from .._jit import njit
 from .geometry import body_point, closest_contact
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, python=False)
 def slip_direction(lam_t_stick):
     """Sign of the slip that starts when sticking needs ``lam_t_stick``.
 
@@ -31,7 +31,7 @@ SENSE_TERMS = 15
 SLIDE_TERMS = 1 + 2 * SENSE_TERMS
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, python=False)
 def seated_slide_drive(S, feat, y, aX, aY, M, I, g, mu0):
     """Tendency of the seated body to slide on both sites at once (> 0: it slides).
 
@@ -51,7 +51,7 @@ def seated_slide_drive(S, feat, y, aX, aY, M, I, g, mu0):
     return slide_drive_of(seated_slide_terms(S, feat, y, M, I, mu0), aX, aY, M, g)
 
 
-@njit(cache=True, _nrt=False, forceinline=True)
+@njit(cache=True, _nrt=False, forceinline=True, python=False)
 def seated_slide_terms(S, feat, y, M, I, mu0):
     """The terms of :func:`seated_slide_drive` that depend on the pose alone (``SLIDE_TERMS`` floats).
 

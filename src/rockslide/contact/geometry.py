@@ -43,7 +43,7 @@ FACE, CORNER_LO, CORNER_HI = 0, 1, 2
 NFEAT = 3
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, python=False)
 def rotate(theta, x, y):
     """``A(theta) (x, y)``: body-frame vector expressed in the base frame."""
     return turn(math.cos(theta), math.sin(theta), x, y)
@@ -77,7 +77,7 @@ def profile_eval(site, off, s):
     return site[off] + r * c, site[off + 1] + r * sn, -r * sn, r * c, -r * c, -r * sn
 
 
-@njit(cache=True, _nrt=False, forceinline=True)
+@njit(cache=True, _nrt=False, forceinline=True, python=False)
 def body_tangent(site, s):
     """Unit tangent of the body profile (body frame) and its two derivatives."""
     if int(site[0]) == LINE:
@@ -98,7 +98,7 @@ def base_normal(site, s):
     return c, sn, -sn, c, -c, -sn
 
 
-@njit(cache=True, _nrt=False, forceinline=True)
+@njit(cache=True, _nrt=False, forceinline=True, python=False)
 def base_eval(site, s):
     """:func:`profile_eval` of the base and :func:`base_normal` at ``s``, from one evaluation of the angle.
 
@@ -114,7 +114,7 @@ def base_eval(site, s):
     return site[BASE] + r * c, site[BASE + 1] + r * sn, -r * sn, r * c, -r * c, -r * sn, c, sn, -sn, c, -c, -sn
 
 
-@njit(cache=True, _nrt=False, forceinline=True)
+@njit(cache=True, _nrt=False, forceinline=True, python=False)
 def body_eval(site, s):
     """:func:`profile_eval` of the body and :func:`body_tangent` at ``s``, from one evaluation of the angle.
 
@@ -140,7 +140,7 @@ def n_params(site):
     return 1 if int(site[0]) == POINT else 2
 
 
-@njit(cache=True, _nrt=False, forceinline=True)
+@njit(cache=True, _nrt=False, forceinline=True, python=False)
 def has_tangency(site):
     """The tangency row exists only where both profiles are smooth curves."""
     return int(site[0]) != POINT and int(site[7]) != POINT
@@ -158,7 +158,7 @@ def closest_contact(site, X, Y, theta):
     return _closest(site, X, Y, theta, True)
 
 
-@njit(cache=True, _nrt=False, forceinline=True)
+@njit(cache=True, _nrt=False, forceinline=True, python=False)
 def _closest(site, X, Y, theta, with_s2):
     """:func:`closest_contact`; ``with_s2`` False: no s2 on a base arc (NaN; it needs an arctangent)."""
     bk = int(site[0])
@@ -222,7 +222,7 @@ def body_point(site, X, Y, theta, s1):
     return X + ax, Y + ay, ax, ay
 
 
-@njit(cache=True, _nrt=False, forceinline=True)
+@njit(cache=True, _nrt=False, forceinline=True, python=False)
 def material_velocity(site, X, Y, theta, s1, Xd, Yd, thetad):
     """Velocity of the body's material point at the contact, ``Jc q'``."""
     _, _, ax, ay = body_point(site, X, Y, theta, s1)

@@ -68,7 +68,7 @@ def new_impact_work():
     return ImpactWork(empty((3, 4, 4), F8), empty((14, 4), F8), empty((4, 4), I8))
 
 
-@njit("void(f8[:, ::1], i8, b1, f8[::1])", cache=True, _nrt=False)
+@njit("void(f8[:, ::1], i8, b1, f8[::1])", cache=True, _nrt=False, python=False)
 def contact_row(fr, k, tangential, d):
     """``N_k = (n, r x n)`` (or ``T_k`` with ``t`` = ``n`` turned by -90 degrees) into ``d``."""
     nx, ny = fr[k, 2], fr[k, 3]
@@ -78,7 +78,7 @@ def contact_row(fr, k, tangential, d):
     d[2] = fr[k, 0] * dy - fr[k, 1] * dx
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, python=False)
 def _dot3(a, b):
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
@@ -91,7 +91,7 @@ def kinetic(v, Md):
 
 # explicit types here and below: the sizes are constants at the call sites, and
 # Numba would otherwise compile these once per constant
-@njit("b1(f8[:, ::1], f8[::1], i8, f8[::1])", cache=True, _nrt=False)
+@njit("b1(f8[:, ::1], f8[::1], i8, f8[::1])", cache=True, _nrt=False, python=False)
 def solve_small(W, rhs, n, x):
     """``W[:n, :n] x = rhs[:n]`` by Gaussian elimination with partial pivoting.
 
@@ -131,6 +131,7 @@ def solve_small(W, rhs, n, x):
     "b1(f8[::1], f8[::1], f8[:, ::1], i8[::1], i8[::1], i8, f8[::1], i8[::1], f8[::1], f8, f8[::1], f8[::1], f8[:, :, ::1], f8[:, ::1])",
     cache=True,
     _nrt=False,
+    python=False,
 )
 def solve_rows(qd, Md, fr, sites, kinds, n, target, fsite, fs, mu, v, P, mats, vecs):
     """Impulses on ``n`` rows that give the ``target`` row velocities after.
@@ -167,7 +168,7 @@ def solve_rows(qd, Md, fr, sites, kinds, n, target, fsite, fs, mu, v, P, mats, v
     return True
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, python=False)
 def least_norm_stop(qd, Md, fr, j, P, iw):
     """Least-norm impulses ``(P_n, P_t)`` at j, then at the other site, that stop the body.
 
@@ -209,7 +210,7 @@ def sticking_impact(qd, rx, ry, Md, v, iw):
     v[2] = qd[2] + mi2 * (-ry * P[0] + rx * P[1])
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, python=False)
 def plastic_outcome(qd, Md, fr, j, v_after, out, iw):
     """A plastic sticking law's outcome with velocities ``v_after``; both sites hold if the other is pushed in."""
     o = 1 - j
@@ -235,7 +236,7 @@ def plastic_outcome(qd, Md, fr, j, v_after, out, iw):
     out[O_SEATED] = 0.0
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, python=False)
 def stick_law(qd, Md, fr, j, out, iw):
     """Housner: plastic sticking impact, angular momentum about the new pivot conserved."""
     v = iw.vecs[IV_VLAW]
@@ -243,7 +244,7 @@ def stick_law(qd, Md, fr, j, out, iw):
     plastic_outcome(qd, Md, fr, j, v, out, iw)
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, python=False)
 def ratio_law(eta, qd, Md, fr, j, pivot, out, iw):
     """``theta'+ = eta theta'-`` for a rotational impact, else Housner's."""
     rx, ry = fr[j, 0], fr[j, 1]
@@ -269,7 +270,7 @@ def ratio_law(eta, qd, Md, fr, j, pivot, out, iw):
     plastic_outcome(qd, Md, fr, j, v, out, iw)
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, python=False)
 def _newton_single(E, qd, Md, fr, j, mu, mu0, out, iw):
     """Newton at site j alone: ``(regime, v, P_n, P_t)`` into ``out``."""
     sites, kinds, nof, fs, tgt = iw.ints[II_SITES], iw.ints[II_KINDS], iw.ints[II_NOF], iw.vecs[IV_FS], iw.vecs[IV_TGT]
@@ -319,7 +320,7 @@ def _newton_single(E, qd, Md, fr, j, mu, mu0, out, iw):
     out[O_PN], out[O_PT], out[O_REGIME] = P[0], s * mu * P[0], REG_SLIDE
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, python=False)
 def _newton_two_sites(E, qd, Md, fr, j, mu, mu0, out, iw):
     """Newton with the other site pushed in: the regimes per site enumerated, sticking first."""
     o = 1 - j
@@ -389,7 +390,7 @@ def _newton_two_sites(E, qd, Md, fr, j, mu, mu0, out, iw):
     stick_law(qd, Md, fr, j, out, iw)
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, python=False)
 def newton_law(E, qd, Md, fr, j, mu, mu0, out, iw):
     """Newton's restitution ``E`` with Coulomb friction; the other site takes an impulse if pushed in."""
     out[O_SEATED] = 0.0

@@ -45,7 +45,7 @@ J_WIDTH = 7
 
 
 # explicit types: a constant argument would compile it once per value
-@njit("UniTuple(f8, 6)(f8[::1], f8[::1], i8, f8[:, :, ::1], i8)", cache=True, _nrt=False, forceinline=True)
+@njit("UniTuple(f8, 6)(f8[::1], f8[::1], i8, f8[:, :, ::1], i8)", cache=True, _nrt=False, forceinline=True, python=False)
 def constraint_rows(site, y, i0, J, k):
     """Fill ``J[k]`` with ``Cq`` (nr x 3), ``Cs`` (nr x np), ``gamma`` and ``C`` of a closed site.
 
@@ -132,7 +132,7 @@ def constraint_rows(site, y, i0, J, k):
     return nx, ny, rtx, rty, -rtx * Auy + rty * Aux, groll
 
 
-@njit(cache=True)
+@njit(cache=True, python=False)
 def _as_state(q, s, qd, sd):
     y = np.zeros(NY)
     for j in range(3):

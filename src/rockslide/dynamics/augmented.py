@@ -150,7 +150,7 @@ def slip_velocity(site, y, k):
     return vx * ny - vy * nx
 
 
-@njit(cache=True)
+@njit(cache=True, python=False)
 def _solve_into(cs, sig, sn, feat, y, aX, aY, P, S, lay, lam, Amat, rhs):
     n = assemble(cs, sig, sn, feat, y, aX, aY, P, S, Amat, rhs, lay)
     z = solve_small(Amat, rhs, n)

@@ -5,7 +5,7 @@ import numpy as np
 from .._jit import njit
 
 
-@njit(cache=True)
+@njit(cache=True, python=False)
 def solve_small(A, b, n):
     """Solve ``A[:n, :n] x = b[:n]`` by Gaussian elimination, partial pivoting.
 

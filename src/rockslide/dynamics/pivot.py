@@ -145,7 +145,7 @@ def _power(anc, Awx, Awy, om, aX, aY):
     return dalembert_power(anc[AN_M], aX, aY, Awy * om, -Awx * om)
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, python=False)
 def made_from(anc, y, tmp):
     """Whether the anchor ``anc`` makes the positions and rates of ``y`` from its tilt, to the bit
     (``tmp``: scratch): ``y`` is a state of the anchor's steps (where a run paused), not a new one."""

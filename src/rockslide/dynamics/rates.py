@@ -17,7 +17,7 @@ from .reduced import pivot_rates, solve_rates, tangential_velocity
 from .state import FLIGHT, IDF, IDI, ISLIP, IW, NQ, NSITE, NY, OPEN, P_G, P_M, SEATED, SLIP, mode_of, s_index
 
 
-@njit(cache=True)
+@njit(cache=True, python=False)
 def _full_solve(cs, sig, feat, y, aX, aY, P, S, ydot, lam):
     """``q''``, ``s''`` and ``lam`` by the dense augmented solve (the reference)."""
     Amat = np.empty((NMAX, NMAX))

@@ -93,7 +93,7 @@ def crossed(g0, g1):
     return g0 < 0.0 and g1 >= 0.0
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, python=False)
 def arm_touching(cs, touch_arm, g, armed):
     """Arm the gap events of open sites that start a state touching the base.
 
@@ -108,7 +108,7 @@ def arm_touching(cs, touch_arm, g, armed):
             armed[EV_GAP + k] = True
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, python=False)
 def first_crossing_into(G, armed, arm, mask):
     """:func:`first_crossing` into given arrays: ``arm`` (scratch) and ``mask``; returns ``j``."""
     ns, ne = G.shape
@@ -149,7 +149,7 @@ BS_A, BS_FA, BS_B, BS_FB, BS_C, BS_FC, BS_D, BS_E = range(8)
 BRENT_MAX_ITER = 200
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, python=False)
 def brent_init(st, ta, tb, ga, gb):
     """Put the iteration state of Brent's method on a bracket ``ga < 0 <= gb`` in ``st`` (8)."""
     st[BS_A], st[BS_FA] = ta, ga
@@ -273,7 +273,7 @@ def _moment_about(px, py, y, aX, aY, P):
 assert SLIDE_TERMS == 31  # the terms _seated_from reads
 
 
-@njit(cache=True, _nrt=False, forceinline=True)
+@njit(cache=True, _nrt=False, forceinline=True, python=False)
 def seated_terms(S, feat, y, P, seat):
     """The seated body's event terms that depend on its pose alone, into ``seat`` (``Work.seat``).
 
@@ -294,7 +294,7 @@ def seated_terms(S, feat, y, P, seat):
     seat[SEAT_KEY + 4] = feat[1]
 
 
-@njit(cache=True, _nrt=False, forceinline=True)
+@njit(cache=True, _nrt=False, forceinline=True, python=False)
 def _seated_events(pts, T, y, aX, aY, P, g):
     """The seated body's events from its pose terms: contact points ``pts`` and the slide drive's ``T``."""
     load = P[P_G] + aY
@@ -310,7 +310,7 @@ def _seated_events(pts, T, y, aX, aY, P, g):
     g[EV_SEAT_SLIP] = slide_drive_of(T, aX, aY, P[P_M], P[P_G])[0]
 
 
-@njit(cache=True, _nrt=False, forceinline=True)
+@njit(cache=True, _nrt=False, forceinline=True, python=False)
 def face_margin(S, k, feat, y):
     """Event value of the finite face of closed site k (< 0 while it holds).
 
@@ -330,7 +330,7 @@ def face_margin(S, k, feat, y):
     return hi - s1u if feat == CORNER_HI else s1u - lo
 
 
-@njit(cache=True, _nrt=False, forceinline=True)
+@njit(cache=True, _nrt=False, forceinline=True, python=False)
 def gap_value(S, k, y):
     """The event value of open site k: minus its gap (its nearest feature's)."""
     _, gap, _, _, _ = nearest_feature(S, k, y[0], y[1], y[2])
@@ -348,7 +348,7 @@ def site_kinematics(S, k, y, f):
     return f, gap, vx * nx + vy * ny, vx * ny - vy * nx
 
 
-@njit(cache=True, _nrt=False, forceinline=True)
+@njit(cache=True, _nrt=False, forceinline=True, python=False)
 def open_site_event(S, k, y, touch_arm):
     """``(-gap, event value)`` of open site k.
 
@@ -385,7 +385,7 @@ def event_values(cs, sig, feat, y, aX, aY, P, S, enabled, touch_arm, g, ydot, la
     return _events_from(cs, sig, feat, y, aX, aY, P, S, enabled, touch_arm, g, lam, wk, ydot)
 
 
-@njit(cache=True, _nrt=False, forceinline=True)
+@njit(cache=True, _nrt=False, forceinline=True, python=False)
 def events_of(cs, sig, feat, y, aX, aY, P, S, enabled, touch_arm, g, lam, wk):
     """:func:`event_values` from the state's contact forces ``lam`` and what ``wk`` keeps of the solve
     that made them (the pivot's lever, :func:`~rockslide.dynamics.reduced.lever_x`, and a sliding
@@ -453,7 +453,7 @@ def _events_from(cs, sig, feat, y, aX, aY, P, S, enabled, touch_arm, g, lam, wk,
     return pen, pull, cone
 
 
-@njit(cache=True, _nrt=False, forceinline=True)
+@njit(cache=True, _nrt=False, forceinline=True, python=False)
 def _seated_from(seat, y, aX, aY, P, g):
     """The seated body's events from its pose terms ``seat`` (:func:`seated_terms`)."""
     o = 2 * NSITE

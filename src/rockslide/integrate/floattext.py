@@ -48,7 +48,7 @@ _HIDDEN = np.uint64(2**52)
 _ZERO, _DOT, _MINUS = (ord(c) for c in "0.-")
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, python=False)
 def _mul128(a, b):
     """The 128-bit product of two 64-bit words, as ``(high, low)``."""
     a0, a1 = a & _M32, a >> _U32
@@ -59,7 +59,7 @@ def _mul128(a, b):
     return a1 * b1 + (mid >> _U32) + (mid2 >> _U32), (mid2 << _U32) | (p00 & _M32)
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, python=False)
 def _scaled(a, k, s):
     """``floor(a 10^k / 2^s)`` and whether it is exact, for ``|k| <= 19``, ``1 <= s <= 127``
     (the quotient fits in 64 bits where the callers use it)."""
@@ -80,7 +80,7 @@ def _scaled(a, k, s):
     return q, exact and (lo & ((_U1 << sh) - _U1)) == _U0
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, python=False)
 def _bounds(lower, upper, k, s, inclusive):
     """The least and greatest integers in the interval ``(lower, upper) 10^k / 2^s``
     (ends included if ``inclusive``)."""
@@ -166,7 +166,7 @@ def write_repr(x, out, pos):
     return _digits(d, n, out, pos, decpt)
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, python=False)
 def _digits(d, n, out, pos, point):
     """The ``n`` digits of ``d`` from ``pos``, a point after the first ``point`` of them
     (none for 0 or ``n``); returns the position after them."""

@@ -278,7 +278,7 @@ ROW_WIDTH = COL_FEAT + NSITE
 
 
 # explicit types: a constant argument would compile it once per value
-@njit("UniTuple(f8, 5)(f8[::1], f8[::1], i8)", cache=True, _nrt=False, forceinline=True)
+@njit("UniTuple(f8, 5)(f8[::1], f8[::1], i8)", cache=True, _nrt=False, forceinline=True, python=False)
 def _normal_row(site, y, k):
     """Gradient of the gap of closed site k in q: ``(n, r x n)``, and ``r`` (from G)."""
     i0 = s_index(k)
@@ -289,7 +289,7 @@ def _normal_row(site, y, k):
 
 
 # explicit types: a constant argument would compile it once per value
-@njit("UniTuple(f8, 4)(f8[::1], f8[::1], i8)", cache=True, _nrt=False, forceinline=True)
+@njit("UniTuple(f8, 4)(f8[::1], f8[::1], i8)", cache=True, _nrt=False, forceinline=True, python=False)
 def _site_params(site, y, k):
     """Contact parameters of closed site k from the closed-form nearest points.
 
@@ -305,7 +305,7 @@ def _site_params(site, y, k):
     return gap, nx, ny, -nx * ay + ny * ax
 
 
-@njit(cache=True, _nrt=False, forceinline=True)
+@njit(cache=True, _nrt=False, forceinline=True, python=False)
 def project(cs, feat, y, P, S, wk):
     """Put a state back on ``C = 0`` and ``C' = 0`` of its closed sites; return the residual.
 
@@ -411,7 +411,7 @@ def project(cs, feat, y, P, S, wk):
 
 # explicit types: the row count and offset are constants at most call sites,
 # and Numba would otherwise compile this once per constant
-@njit("void(f8[:, ::1], i8, f8, f8, f8, f8, f8[::1], i8)", cache=True, _nrt=False)
+@njit("void(f8[:, ::1], i8, f8, f8, f8, f8, f8[::1], i8)", cache=True, _nrt=False, python=False)
 def mass_weighted_removal(Gm, nrow, v0, v1, mi0, mi2, y, off):
     """``y[off:off+3] -= Minv G^T (G Minv G^T)^-1 v`` for the first ``nrow`` (1 or 2) rows of ``G``.
 
@@ -490,7 +490,7 @@ def dense_eval(y0, K, Pd, h, theta, out):
         _add_stage(out, K, i, h, _dense_weight(Pd, i, p))
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, python=False)
 def dense_weights(Pd, theta, w):
     """The stages' weights ``w_i = sum_j Pd_ij theta^(j+1)`` of the dense output at ``theta`` (those of :func:`dense_eval`)."""
     p = _powers(theta)
@@ -530,7 +530,7 @@ def dense_tilt(y0, K, Pd, h, theta):
     return th, om
 
 
-@njit(cache=True, _nrt=False, forceinline=True)
+@njit(cache=True, _nrt=False, forceinline=True, python=False)
 def step_state(y0, K, Pd, h, theta, anc, out):
     """The state at ``t0 + theta h`` of a step (into ``out``): :func:`dense_eval`, or for a step rocking
     on a sticking pivot (``anc``, see :func:`_pivot_stages`) the tilt, its rate and the work on the
@@ -553,7 +553,7 @@ def step_state(y0, K, Pd, h, theta, anc, out):
     pivot_state(anc, th, om, out)
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, python=False)
 def _event_value(k, t, br, con, P, S, frc, wk, y, g, yd, lam):
     """Event ``k`` at time ``t`` of the bracketed step, on its dense output."""
     h = br.tsub[BR_H]
@@ -600,14 +600,14 @@ def locate_first(br, con, P, S, frc, xtol, stats, sc, y_e):
     return k, t_e
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, python=False)
 def _track_theta(stats, th, t):
     if th > stats[ST_MAX_THETA]:
         stats[ST_MAX_THETA] = th
         stats[ST_T_MAX_THETA] = t
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, python=False)
 def tilt_peak(t0, h, y0, K, Pd, ta, tb, wa, wb, bst):
     """``(|theta|, t)`` at the turning point (``theta' = 0``) between ``ta`` and ``tb``; ``(-inf, nan)`` if none.
 
@@ -636,7 +636,7 @@ def track_tilt(t0, h, y0, K, Pd, ta, tb, wa, wb, bst, stats):
     _track_theta(stats, peak, tp)
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, python=False)
 def partial_step_stats(t0, h, y0, K, Pd, t_e, n_sub, stats, bst):
     """Add the part ``[t0, t_e]`` of an event's step to the running maxima (tilt, with its turning points).
 
@@ -660,7 +660,7 @@ def energy_terms(y, P):
     return T, P[P_M] * P[P_G] * y[1]
 
 
-@njit(cache=True, _nrt=False, forceinline=True)
+@njit(cache=True, _nrt=False, forceinline=True, python=False)
 def energy_check(y, P, stats):
     """Track the energy balance ``T + V - W + D_f + D_i = E_0`` (MODEL.md section 8)."""
     T, V = energy_terms(y, P)
@@ -670,7 +670,7 @@ def energy_check(y, P, stats):
 
 
 # explicit types: a constant argument would compile it once per value
-@njit("void(f8[::1], i8, f8, f8)", cache=True, _nrt=False)
+@njit("void(f8[::1], i8, f8, f8)", cache=True, _nrt=False, python=False)
 def _track(stats, slot, value, t):
     if value > stats[slot]:
         stats[slot] = value
@@ -706,7 +706,7 @@ def record_until(rec, br, t_e, cs, sig, feat, y):
         ts = rec.pos[REC_LAST] + rec.save_dt
 
 
-@njit(cache=True, _nrt=False, forceinline=True)
+@njit(cache=True, _nrt=False, forceinline=True, python=False)
 def _stages(i0, i1, t, h, y, K, A, c, cs, sig, feat, P, S, frc, ytmp, yd, lam, wk):
     """Stages ``i0 .. i1 - 1`` of a step from ``(t, y)`` into ``K``."""
     for i in range(i0, i1):
@@ -726,7 +726,7 @@ def _stages(i0, i1, t, h, y, K, A, c, cs, sig, feat, P, S, frc, ytmp, yd, lam, w
             K[i, m] = yd[m]
 
 
-@njit(cache=True, _nrt=False, forceinline=True)
+@njit(cache=True, _nrt=False, forceinline=True, python=False)
 def error_norm(K, e, e3, n_step, y, ynew, h, atol, rtol, em, em3):
     """The scaled error of a step from ``y`` to ``ynew`` (accepted at 1 or less).
 
@@ -763,7 +763,7 @@ def _scaled_norm(em, em3, y, ynew, h, atol, rtol):
     return err5 / math.sqrt((err5 + 0.01 * err3) * ERR_DIM)
 
 
-@njit(cache=True, _nrt=False, forceinline=True)
+@njit(cache=True, _nrt=False, forceinline=True, python=False)
 def pivot_error_norm(K, e, e3, n_step, y, ynew, h, atol, rtol, anc, em, em3):
     """:func:`error_norm` of a step rocking on a sticking pivot (:func:`_pivot_stages`): the estimates
     of the tilt and its rate, and those they make of the other coordinates, functions of the tilt
@@ -778,7 +778,7 @@ def pivot_error_norm(K, e, e3, n_step, y, ynew, h, atol, rtol, anc, em, em3):
     return _scaled_norm(em, em3, y, ynew, h, atol, rtol)
 
 
-@njit(cache=True, _nrt=False, forceinline=True)
+@njit(cache=True, _nrt=False, forceinline=True, python=False)
 def _pivot_stages(i0, i1, t, h, y, K, A, c, anc, frc):
     """Stages ``i0 .. i1 - 1`` of a step rocking on a sticking pivot (:mod:`rockslide.dynamics.pivot`).
 
@@ -803,7 +803,7 @@ def _pivot_stages(i0, i1, t, h, y, K, A, c, anc, frc):
         K[i, IW] = w_rate
 
 
-@njit(cache=True, _nrt=False, forceinline=True)
+@njit(cache=True, _nrt=False, forceinline=True, python=False)
 def _pivot_dense(y, K, w, h, anc, out):
     """:func:`dense_at` of a pivot step: the tilt and its rate summed as there, the rest from them."""
     for m in range(NY):

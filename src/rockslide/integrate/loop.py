@@ -207,7 +207,7 @@ class Progress(NamedTuple):
 
 
 # explicit types: the kind is a constant at every call site (see kernel.mass_weighted_removal)
-@njit("i8(f8[:, ::1], f8[::1], f8, i8, i8)", cache=True, _nrt=False)
+@njit("i8(f8[:, ::1], f8[::1], f8, i8, i8)", cache=True, _nrt=False, python=False)
 def _log(buf, pos, t, kind, site):
     """Append an event row ``(t, kind, site)`` to the log; returns its index."""
     n = int(pos[0])
@@ -219,7 +219,7 @@ def _log(buf, pos, t, kind, site):
     return n
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, python=False)
 def _ended(code, lg):
     """``code``, the run's end: its event rows read first (see :class:`Log`), if it asks for that."""
     if lg.text.shape[0] > 0 and lg.read[0] != EMPTIED:
@@ -237,7 +237,7 @@ def _save(rec, t, y, con):
         kn.record_row(rec.buf, rec.pos, t, y, con.cs, con.sig, con.feat)
 
 
-@njit("void(f8[::1], f8[::1])", cache=True, _nrt=False)
+@njit("void(f8[::1], f8[::1])", cache=True, _nrt=False, python=False)
 def _copy(a, b):
     """``b[:] = a`` (an element loop: the slice assignment's shape check compiles its error messages, slowly)."""
     for m in range(a.shape[0]):
@@ -259,7 +259,7 @@ def _recent(pr, row, t):
     return c >= ZENO_COUNT and t - pr.zt[row, c % ZENO_COUNT] < ZENO_WINDOW
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, python=False)
 def _impact(j, cs, y, t, P, S, st, pr, lg, ws):
     """Site j closes: the impact law's velocities after into ``y`` (see ``_Run.impact``); ``ws``: :class:`SwitchWork`."""
     fr, qd, Nj, out = ws.fr, ws.qd, ws.Nj, ws.out
@@ -294,7 +294,7 @@ def _impact(j, cs, y, t, P, S, st, pr, lg, ws):
     row[LG_REGIME] = out[O_REGIME]
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, python=False)
 def _log_transition(lg, t, old_cs, old_sig, cs, sig):
     """Log what changed between two contact states."""
     m_old, p_old = mode_of(old_cs)
@@ -353,7 +353,7 @@ def settle(con, y, t, closing, P, S, frc, st, pr, lg, ws):
     return True
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, python=False)
 def _next_feature(S, k, f, y):
     """Feature after a face event: from the face to the end corner reached, or back."""
     if f != FACE:
@@ -411,7 +411,7 @@ def switch(k, con, y, t, P, S, frc, st, pr, lg, ws):
     return SW_GO
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, python=False)
 def _set_enabled(con, P, pulled):
     """A pulled bilateral pivot is logged once: its lam_n events are then off."""
     _, pivot = mode_of(con.cs)

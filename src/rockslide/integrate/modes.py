@@ -119,7 +119,7 @@ def _shifted_rate(S, k, y, yd, f, z, sgn):
     return site_kinematics(S, k, z, f)[2]
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, python=False)
 def _normal_acc(S, k, y, yd, f, z):
     """Second derivative of the gap of site k along the motion ``yd``.
 
@@ -133,7 +133,7 @@ def _normal_acc(S, k, y, yd, f, z):
     return (ahead - behind) / (2.0 * FD_TAU)
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, python=False)
 def _tangential_acc(S, k, y, yd, f):
     """Tangential acceleration of the body's material point at site k."""
     _, s1, _, nx, ny = closest_contact(S[k, f], y[0], y[1], y[2])
@@ -145,7 +145,7 @@ def _tangential_acc(S, k, y, yd, f):
     return ax * ny - ay * nx
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, python=False)
 def _consistent(cs, sig, feat, y, aX, aY, P, S, slide, acc_tol, cw):
     """Whether the contact state ``(cs, sig, feat)`` is consistent at ``y`` (module docstring)."""
     touching, rest, wk, yd, lam, g, z = cw.touching, cw.rest, cw.wk, cw.yd, cw.lam, cw.g, cw.z
@@ -191,7 +191,7 @@ def _try(cs, sig, k_cs, s0, s1, ctx):
     return _consistent(cs, sig, feat, y, aX, aY, P, S, slide, acc_tol, cw)
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, python=False)
 def _rocking(k, state):
     return (state, OPEN) if k == 0 else (OPEN, state)
 
@@ -347,7 +347,7 @@ class ContactState:
 
 
 # explicit types: the sites are constants at the call sites (see kernel.mass_weighted_removal)
-@njit("void(f8[:, :, ::1], f8[::1], f8[::1], i8, i8, f8[:, ::1], i8[::1], f8[:, ::1])", cache=True, _nrt=False)
+@njit("void(f8[:, :, ::1], f8[::1], f8[::1], i8, i8, f8[:, ::1], i8[::1], f8[:, ::1])", cache=True, _nrt=False, python=False)
 def _remove_normal(S, Md, y, k0, k1, fr, feat_any, Gm):
     """Remove the normal velocity of site ``k0`` (and ``k1`` if >= 0) at their nearest features
     (mass-weighted, in place; ``fr``, ``feat_any``, ``Gm``: see :class:`ChooseWork`)."""
