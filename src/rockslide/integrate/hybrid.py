@@ -381,9 +381,10 @@ class _Run:
         A recyclable run (see :meth:`recycle`).  The excitations that :meth:`fits` are run
         by the compiled :func:`~rockslide.integrate.loop.run_chunk` in this run's arrays, without a
         return to Python between them, and read from what it kept of each; a run it leaves to
-        Python (its log is full, its guards are due, an arithmetic error) is run again from its
-        start by :meth:`recycle` and this run's own loop, as are excitations that do not fit.
-        The same summaries and logs as runs prepared for each excitation.
+        Python (its log is full, its guards are due, an arithmetic error) is gone on with by this
+        run's own loop where it stopped (:meth:`_take_over`); an excitation that does not fit
+        is run by :meth:`recycle` and this run's own loop.  The same summaries and logs as runs
+        prepared for each excitation.
         """
         if not self.recyclable():
             raise ValueError("run_chunk: a compiled run that saves no states, started inside its tipping angle (see prepare)")
