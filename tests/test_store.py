@@ -214,6 +214,18 @@ def test_a_row_with_lists_or_keys_that_are_not_text_is_kept_as_strict_json_reads
     assert read == [kept] == [{"frequency": 1.0, "amplitude": 2.0, "pair": [1, 2.5], "7": "seven"}]
 
 
+def test_rows_that_are_mappings_but_not_dicts_are_kept_as_dicts(tmp_path):
+    from types import MappingProxyType
+
+    store = RunStore(tmp_path / "s.parquet", INPUTS)
+    try:
+        store.extend([MappingProxyType({"frequency": 1.0, "amplitude": 2.0}), {"frequency": 1.5, "amplitude": 2.0}])
+        read = read_records((store.path / JOURNAL).read_bytes())
+    finally:
+        store.close()
+    assert read == [{"frequency": 1.0, "amplitude": 2.0}, {"frequency": 1.5, "amplitude": 2.0}]
+
+
 def _new_store(path):
     """A closed store at ``path`` with no rows: its metadata only."""
     RunStore(path, INPUTS).close()

@@ -98,7 +98,7 @@ def test_a_failed_run_is_recorded_and_the_sweep_goes_on(monkeypatch):
     row = run_point(("housner-block", True, {"b": -1.0}, 1.0, 5.0, 1.0, "adaptive", None, None, "grid"))
     assert row["status"] == "failed" and row["class"] == "failed" and "b" in row["message"]
     import rockslide.sweep.grid as grid
-    from rockslide.integrate import hybrid
+    from rockslide.integrate import hybrid, loop
 
     real_prepare, real_summarize = grid.prepare, hybrid.summarize
     summaries = []
@@ -138,6 +138,21 @@ def test_a_failed_run_is_recorded_and_the_sweep_goes_on(monkeypatch):
         res = rs.simulate(rs.preset("nozaki2009", slide=False), rs.Sine(r["amplitude"], 0.5), 10.0, save_dt=-1.0)
         assert {k: r[k] for k in res.summary(events=False)} == res.summary(events=False)
         assert r["events"] == res.events_json() and r["class"] in ("rocking", "overturned")
+    # a task whose options cannot be read (overrides that are not JSON) is a failed row of its own,
+    # and a chunk whose compiled call fails unexpectedly leaves each of its tasks a run of its own
+    monkeypatch.setattr(grid, "prepare", real_prepare)
+    monkeypatch.setattr(grid, "Sine", rs.Sine)
+
+    def broken(*args):
+        raise RuntimeError("injected failure in the chunk")
+
+    monkeypatch.setattr(loop, "run_chunk", broken)
+    tasks = [("nozaki2009", False, {}, 0.5, a, 10.0, "adaptive", None, None, "grid") for a in (8.0, 14.0)]
+    bad = ("nozaki2009", False, {"mu": object()}, 0.5, 9.0, 10.0, "adaptive", None, None, "grid")
+    again = grid.run_points([tasks[0], bad, *tasks, tasks[1]])
+    assert again[1]["status"] == "failed" and "not JSON serializable" in again[1]["message"]
+    for r, want in zip([again[0], *again[2:]], [rows[1], rows[1], rows[3], rows[3]], strict=True):
+        assert {k: v for k, v in r.items() if k != "wall_time"} == {k: v for k, v in want.items() if k != "wall_time"}
 
 
 def test_maps_run_together_equal_maps_run_alone_each_in_its_store(tmp_path):

@@ -50,6 +50,7 @@ import struct
 import time
 import zlib
 from itertools import chain
+from operator import methodcaller
 from pathlib import Path
 from typing import BinaryIO
 
@@ -126,13 +127,14 @@ def _plain(row: dict) -> bool:
 _PLAIN_TYPES = frozenset({str, int, bool, float, type(None)})
 _TEXT_ONLY = frozenset({str})
 _is_float = float.__instancecheck__
+_values = methodcaller("values")  # (of any mapping)
 
 
 def _all_plain(rows: list[dict]) -> bool:
     """Whether every row is :func:`_plain`, found for all of them together (a few times faster
     than row by row: the types of all values in one pass, the floats finite if their sum is, the
     keys of each distinct set of them, a sweep's rows having one)."""
-    values = list(chain.from_iterable(map(dict.values, rows)))
+    values = list(chain.from_iterable(map(_values, rows)))
     return (
         _PLAIN_TYPES.issuperset(map(type, values))
         and all(_TEXT_ONLY.issuperset(map(type, keys)) for keys in set(map(tuple, rows)))

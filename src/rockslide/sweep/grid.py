@@ -165,15 +165,20 @@ def run_points(tasks: list) -> list[dict]:
     threads) never share one.  A row's ``wall_time`` is its share of its
     chunk's time, by its steps.
     """
+    groups: list[tuple] = []  # (options, consecutive tasks of them), or (the error, its task)
+    for task in tasks:
+        try:
+            key = _options_of(task)
+        except Exception as exc:  # a failed run is recorded, never stops a sweep (overrides not JSON, say)
+            groups.append((exc, [task]))
+            continue
+        if groups and groups[-1][0] == key:
+            groups[-1][1].append(task)
+        else:
+            groups.append((key, [task]))
     rows: list[dict] = []
-    i = 0
-    while i < len(tasks):
-        options = _options_of(tasks[i])
-        j = i + 1
-        while j < len(tasks) and _options_of(tasks[j]) == options:
-            j += 1
-        rows += _run_group(tasks[i:j], options)
-        i = j
+    for key, group in groups:
+        rows += [_row(group[0], {}, key, 0.0)] if isinstance(key, Exception) else _run_group(group, key)
     return rows
 
 
@@ -186,54 +191,63 @@ def _options_of(task: tuple) -> tuple:
 def _run_group(tasks: list, options: tuple) -> list[dict]:
     """The rows of tasks of one model and options (see :func:`run_points`)."""
     name, slide, overrides, duration, method, rtol, dt = options
-    rows = [{"frequency": task[3], "amplitude": task[4], "kind": task[9]} for task in tasks]
-    results: list = [None] * len(tasks)
     t0 = time.perf_counter()
     try:
         model, columns = _model_of(name, slide, overrides)
-        excitations: list = [None] * len(tasks)
-        for k, task in enumerate(tasks):
-            try:
-                excitations[k] = Sine(task[4], task[3])
-            except Exception as exc:  # a failed run is recorded, never stops a sweep
-                results[k] = exc
-        todo = [k for k in range(len(tasks)) if results[k] is None]
+    except Exception as exc:  # (the group's model: every run of it fails)
+        return [_row(task, {}, exc, 0.0) for task in tasks]
+    results: list = [None] * len(tasks)
+    excitations: list = [None] * len(tasks)
+    for k, task in enumerate(tasks):
         try:
-            run = _kept(options).pop()
-        except IndexError:
-            run = None
-        while todo and run is None:
-            # a run of its own for the first task, then the run of the others
-            k = todo.pop(0)
-            run, results[k] = _prepared(model, excitations[k], duration, method, rtol, dt)
-            run = run if run is not None and run.recyclable() else None
-        if todo:
-            for k, result in zip(todo, run.run_chunk([excitations[k] for k in todo]), strict=True):
-                # (None: the run could not take it, one of its own)
-                results[k] = result if result is not None else _prepared(model, excitations[k], duration, method, rtol, dt)[1]
-        if run is not None:
-            kept = _kept(options)
-            if len(kept) < KEPT_RUNS and run.recyclable():
-                run.park()
-                kept.append(run)
-    except Exception as exc:  # (as above: the group's model, say)
-        results = [exc if r is None else r for r in results]
-        columns = {}
+            excitations[k] = Sine(task[4], task[3])
+        except Exception as exc:  # a failed run is recorded, never stops a sweep
+            results[k] = exc
+    todo = [k for k in range(len(tasks)) if results[k] is None]
+    try:
+        run = _kept(options).pop()
+    except IndexError:
+        run = None
+    while todo and run is None:
+        # a run of its own for the first task, then the run of the others
+        k = todo.pop(0)
+        run, results[k] = _prepared(model, excitations[k], duration, method, rtol, dt)
+        run = run if run is not None and run.recyclable() else None
+    if todo:
+        try:
+            chunk = run.run_chunk([excitations[k] for k in todo])
+        except Exception:  # (unexpected: the run is not kept, and each task gets a run of its own)
+            chunk, run = [None] * len(todo), None
+        for k, result in zip(todo, chunk, strict=True):
+            # (None: the run could not take it, one of its own)
+            results[k] = result if result is not None else _prepared(model, excitations[k], duration, method, rtol, dt)[1]
+    if run is not None:
+        kept = _kept(options)
+        if len(kept) < KEPT_RUNS and run.recyclable():
+            run.park()
+            kept.append(run)
     failed_seconds = (time.perf_counter() - t0) / len(tasks)  # (a failed run's wall time: an equal share)
-    for row, task, result in zip(rows, tasks, results, strict=True):
-        row.update(columns)
-        if isinstance(result, Exception):
-            _failed(row, result)
-            wall = failed_seconds
-        else:
-            s, log, wall = result
-            row.update(s)  # (its keys are SUMMARY_KEYS)
-            row["events"] = log.json()
-            row["class"] = classify(s)
-        duration, method, rtol, dt = task[5:9]
-        row.update({"duration": duration, "method": method, "rtol": rtol, "dt": dt, "version": __version__})
-        row["wall_time"] = wall
-    return rows
+    return [
+        _row(task, columns, result, failed_seconds if isinstance(result, Exception) else result[2])
+        for task, result in zip(tasks, results, strict=True)
+    ]
+
+
+def _row(task: tuple, columns: dict, result, wall: float) -> dict:
+    """A task's row: its inputs, the model's columns, the run's summary, events and class (or its
+    failure, ``result`` an exception), its options and version, and its ``wall`` time."""
+    row = {"frequency": task[3], "amplitude": task[4], "kind": task[9], **columns}
+    if isinstance(result, Exception):
+        _failed(row, result)
+    else:
+        s, log, _ = result
+        row.update(s)  # (its keys are SUMMARY_KEYS)
+        row["events"] = log.json()
+        row["class"] = classify(s)
+    duration, method, rtol, dt = task[5:9]
+    row.update({"duration": duration, "method": method, "rtol": rtol, "dt": dt, "version": __version__})
+    row["wall_time"] = wall
+    return row
 
 
 def _prepared(model, exc, duration, method, rtol, dt) -> tuple:
