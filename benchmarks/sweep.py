@@ -7,9 +7,8 @@ as it completes (a chunk's rows together); and the Python work per run
 (model, setup, result, row, store) against the time of the run itself: a
 third of the map's runs again in chunks as a sweep's workers run them,
 their time outside the compiled loops, the parts of it that are timed on
-their own (set-up of a new run; the set-up and the reading of a chunk's
-runs in a kept run; the set-up, summary and events text of the runs a
-chunk leaves to their run's own loop) and the store appends of their rows.
+their own (the set-up and the reading of a chunk's runs in the run kept
+for them) and the store appends of their rows.
 The second table is measured ``--repeats`` times, one column each (the
 machine's speed drifts from minute to minute), with the median share.
 Usage: python benchmarks/sweep.py [--workers N] [--repeats N]
@@ -24,7 +23,6 @@ import tempfile
 import time
 from pathlib import Path
 
-import rockslide.sweep.grid as grid
 from rockslide.integrate import hybrid, loop
 from rockslide.io import RunStore
 from rockslide.sweep import LocalExecutor, SerialExecutor, SweepSpec, axis, frequency_amplitude_map
@@ -33,11 +31,8 @@ from rockslide.sweep.grid import run_points
 
 #: the parts of a run's Python work timed on their own: (name, owner, attribute)
 PARTS = (
-    ("set-up, new run (checks)", hybrid, "_make_run"),
     ("set-up of a chunk's runs", hybrid._Run, "_chunk"),
     ("reading of a chunk's runs", hybrid._Run, "_read_chunk"),
-    ("set-up, recycled run (alone)", hybrid._Run, "recycle"),
-    ("summary and events text (alone)", grid, "summary_of"),
 )
 
 

@@ -468,6 +468,28 @@ def test_runs_kept_for_the_next_chunks_give_the_rows_of_runs_prepared_anew(monke
     assert len(taken_over) >= 2  # (runs the compiled chunk left to their run's loop at a full log)
 
 
+def test_a_chunk_gives_the_excitations_it_does_not_take_to_its_caller_or_to_recycle_and_never_stalls(monkeypatch):
+    # in a chunk's run: a record (sampled: another default method) is left to the caller (None), a
+    # pulse (another kind, the same method) is run by recycle, the sines by the compiled chunk;
+    # buffers asked for no room at all still hold one full log (else no run would start)
+    import rockslide.sweep.grid as grid
+    from rockslide.integrate import hybrid
+
+    model = rs.preset("housner-block")
+    run = hybrid.prepare(model, rs.Sine(3.0, 1.0), 4.0, save_dt=-1.0)
+    run.execute()
+    monkeypatch.setattr(hybrid, "CHUNK_LOGS", 0)
+    t = np.arange(0.0, 4.0, 0.01)
+    excitations = [rs.Sine(4.0, 1.0), rs.Record(t, 3.0 * np.sin(2 * np.pi * t)), rs.Pulse("one-sine", 4.0, 1.0), rs.Sine(5.0, 1.0)]
+    out = run.run_chunk(excitations)
+    assert out[1] is None
+    for exc, got in zip(excitations[::2] + excitations[3:], (out[0], out[2], out[3]), strict=True):
+        res = rs.simulate(model, exc, 4.0, save_dt=-1.0)
+        assert got[0] == res.summary(events=False) and got[1].json() == res.events_json()
+    rows = grid.run_points([("housner-block", True, {}, 1.0, a, 4.0, "adaptive", None, None, "grid") for a in (3.0, 4.0, 5.0)])
+    assert [r["status"] for r in rows] == ["completed"] * 3
+
+
 def test_a_run_is_recycled_only_as_a_compiled_run_that_saves_no_states_started_inside_its_tipping_angle():
     from rockslide.integrate.hybrid import prepare, result_of
 

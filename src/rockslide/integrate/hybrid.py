@@ -316,6 +316,14 @@ class _Run:
         #: what the run's loop left for finish (see run_loop)
         self._loop_end = None
 
+    def _anew(self) -> None:
+        """The Python side of a run made again for its excitation (:meth:`recycle`, :meth:`_take_over`):
+        no records, no outcome, no loop run, and the geometry made of the excitation when read."""
+        self.__dict__.pop("chooser", None)
+        self._clear()
+        self._unrun()
+        self.y_last = self.y0
+
     def recyclable(self) -> bool:
         """Whether :meth:`recycle` can run this run again."""
         return "_initial" in self.__dict__
@@ -340,14 +348,11 @@ class _Run:
             raise ValueError("recycle: an excitation whose default adaptive method differs needs a run of its own (prepare)")
         self._check_excitation(exc_pack)
         try:
-            self.__dict__.pop("chooser", None)  # (made of the excitation, when read)
             self._excite(exc, exc_pack)
             self.frc = kn.Forcing(self.ekind, self.epar, self.etab, self.breaks, self.i_break)
-            self._clear()
             for b, b0 in zip(self.blocks, initial, strict=True):
                 np.copyto(b, b0)
-            self._unrun()
-            self.y_last = self.y0
+            self._anew()
             args = self.call_args
             self.call_args = (*args[:4], tuple(self.frc), args[5], tuple(self.ctl), *args[7:])
         except BaseException:
@@ -413,8 +418,8 @@ class _Run:
                     code = lp.run_chunk(*self.call_args, ch_t)
                 except ArithmeticError as breakdown:
                     code, error = lp.END_FAILED, breakdown
-                if error is None and code == lp.END_COMPLETED and ch.pos[lp.CH_NEXT] == n:
-                    break
+                if error is None and code == lp.END_COMPLETED:
+                    break  # (all ended)
                 if error is None and code == lp.CHUNK_FULL:
                     # the runs ended are read, and their logs' room is the next runs'
                     weights.update(self._read_chunk(ch, which, out, read, int(ch.pos[lp.CH_NEXT])))
@@ -450,11 +455,12 @@ class _Run:
         f0, b0, i0 = self._initial
         kept = self.__dict__.get("_chunk_logs")
         if kept is None:
-            rows = CHUNK_LOGS * lg.buf.shape[0]
+            logs = max(CHUNK_LOGS, 1)  # (room for one full log at least: else no run would ever start)
+            rows = logs * lg.buf.shape[0]
             kept = self._chunk_logs = (
                 np.empty((rows, lp.LG_WIDTH)),
                 np.empty(rows, dtype=np.int64),
-                np.empty(CHUNK_LOGS * lg.text.shape[0], dtype=np.uint8),
+                np.empty(logs * lg.text.shape[0], dtype=np.uint8),
             )
         rows_out, codes_out, text_out = kept
         return lp.Chunk(
@@ -471,13 +477,10 @@ class _Run:
         it.  Its arrays are the run's; the rest is made for its excitation, as :meth:`recycle` makes it."""
         t0 = time.perf_counter()
         try:
-            self.__dict__.pop("chooser", None)
             self.exc, self.exc_pack = exc, exc_pack  # (its parameters are in the Forcing's already)
             self.ctl = self.ctl._replace(max_step=max_step)  # (with the budget the loop reads)
             self.call_args = (*self.call_args[:6], tuple(self.ctl), *self.call_args[7:])
-            self._clear()
-            self._unrun()
-            self.y_last = self.y0
+            self._anew()
             if error is not None:
                 self.outcome = self._breakdown(error)
             else:
@@ -494,11 +497,14 @@ class _Run:
 
     def _alone(self, exc):
         """A run of :meth:`run_chunk` in this run by :meth:`recycle` and its own loop: ``(summary, log, seconds)``,
-        the exception that ended it, or ``None`` (the run cannot be recycled)."""
+        the exception that ended it, or ``None``: the run cannot be recycled, or not for this
+        excitation (another default adaptive method: a run of its own)."""
         if not self.recyclable():
             return None
         t0 = time.perf_counter()
         try:
+            if _adaptive_for(exc.pack(self.duration).breaks, self.duration) is not _adaptive_for(self.breaks, self.duration):
+                return None
             self.recycle(exc)
             self.run_loop()
             self.finish()
@@ -512,13 +518,14 @@ class _Run:
         are read already) as :meth:`finish` and :func:`summary_of` read a run: ``(summary, log, weight)``.
         Returns the weights by index of ``out``: a run's steps (accepted and rejected), and one."""
         model, sites = self.model, (*self.site_names, None)
-        done = [j for j in range(start, stop) if out[which[j]] is None and ch.code[j] >= 0]
+        codes = ch.code.tolist()
+        done = [j for j in range(start, stop) if out[which[j]] is None and codes[j] >= 0]
         stats = ch.f_out[:, _field("stats")].tolist()
         lps = ch.f_out[:, _field("lp")].tolist()
         fails = ch.f_out[:, _field("fail")].tolist()
         slips = ch.f_out[:, _field("y_last")][:, ISLIP].tolist()
         reads = ch.i_out[:, _field("lg_read")].tolist()
-        codes, row_at, text_at = ch.code.tolist(), ch.row_at.tolist(), ch.text_at.tolist()
+        row_at, text_at = ch.row_at.tolist(), ch.text_at.tolist()
         text = ch.text[: ch.pos[lp.CH_TEXT]].tobytes().decode("ascii")
         weights = {}
         for j in done:
@@ -1123,8 +1130,8 @@ def _broken_invariant(s, model) -> str | None:
 
 
 def _same(a: np.ndarray, b: np.ndarray) -> bool:
-    """Whether two arrays hold the same numbers (their bytes compared first: a few times faster)."""
-    return a.shape == b.shape and (a.size == 0 or a.tobytes() == b.tobytes() or bool(np.array_equal(a, b)))
+    """Whether two arrays hold the same numbers to the bit (of one type and shape)."""
+    return a.shape == b.shape and a.dtype == b.dtype and a.tobytes() == b.tobytes()
 
 
 def _first_time(t, t_stat):
