@@ -113,6 +113,42 @@ def test_a_kernel_without_a_python_entry_serves_kernels_and_refuses_a_call_from_
         _jit.njit(python=False)(twice)
 
 
+def test_an_apart_kernel_serves_kernels_linked_only_and_python_from_entries_of_its_own(numba_cache, monkeypatch):
+    from rockslide import _cache, _jit
+
+    monkeypatch.setattr(_cache, "claims_folder", numba_cache)  # (claimed as on a first compilation)
+
+    def cube(x):
+        return x * x * x
+
+    kernel = _jit.njit(cache=True, python="apart")(cube)
+    outer = _jit.njit(cache=True)(lambda x: kernel(x) + 1.0)
+    assert outer(2.0) == 9.0
+    # the kernels' version: the code its caller linked, with no machine code of its own
+    ((sig, cres),) = kernel.overloads.items()
+    assert sig == (numba.float64,) and isinstance(cres.library, _jit._LinkedLibrary)
+    assert cres.library.get_pointer_to_function(cres.fndesc.llvm_func_name) == 0
+    # from Python: an entry of its own for each call's types, offered by the kernel itself after
+    assert kernel(3.0) == 27.0 and kernel(2) == 8 and isinstance(kernel(2), int)
+    assert sorted(map(str, kernel._entry.signatures)) == ["(float64,)", "(int64,)"]
+    assert list(kernel.overloads) == [sig]  # (the kernels' versions are not the entries)
+    assert sum(kernel._entry.stats.cache_misses.values()) == 2
+    assert kernel(4.0) == 64.0 and sum(kernel._entry.stats.cache_misses.values()) == 2
+    with pytest.raises(numba.core.errors.TypingError):
+        kernel("four")  # typed for Python's call as any kernel is: no such product of strings
+    assert list(numba_cache.iterdir()) == []  # no claim left behind
+    # as a later process makes it: both versions from their own cache files
+    again = _jit.njit(cache=True, python="apart")(cube)
+    assert _jit.njit(cache=True)(lambda x: again(x) - 1.0)(2.0) == 7.0
+    assert again(5.0) == 125.0
+    assert sum(again.stats.cache_hits.values()) == 1 and not again.stats.cache_misses
+    assert sum(again._entry.stats.cache_hits.values()) == 1 and not again._entry.stats.cache_misses
+    with pytest.raises(ValueError, match="takes no signatures"):
+        _jit.njit("f8(f8)", cache=True, python="apart")(cube)
+    with pytest.raises(ValueError, match="python must be True, False or 'apart'"):
+        _jit.njit(cache=True, python="both")(cube)
+
+
 def test_the_package_imports_with_numba_s_jit_disabled(tmp_path):
     env = dict(os.environ, NUMBA_DISABLE_JIT="1", ROCKSLIDE_COMPILE_HELPER="0", NUMBA_CACHE_DIR=str(tmp_path))
     code = "import rockslide._jit as j; f = j.njit('f8(f8)', cache=True)(lambda x: 2.0 * x); print(f(2))"

@@ -178,11 +178,12 @@ class _FailedCompiles(ev.Listener):
 _listener: _FailedCompiles | None = None
 
 
-def claim_misses(dispatcher: Any, folder: Path) -> None:
-    """Have ``dispatcher`` (its cache enabled) claim its misses in ``folder``."""
+def claim_misses(dispatcher: Any, folder: Path, suffix: str = "") -> None:
+    """Have ``dispatcher`` (its cache enabled) claim its misses in ``folder``; ``suffix``: of the
+    claim's name, for a second kernel of the same function (an ``"apart"`` kernel's entries)."""
     global _listener
     if _listener is None:
         _listener = _FailedCompiles()
         ev.register("numba:compile", _listener)
     f = dispatcher.py_func
-    dispatcher._cache = ClaimedCache(dispatcher._cache, f"{f.__module__}.{f.__qualname__}", folder)
+    dispatcher._cache = ClaimedCache(dispatcher._cache, f"{f.__module__}.{f.__qualname__}{suffix}", folder)

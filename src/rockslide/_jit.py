@@ -35,6 +35,19 @@ a first compilation in one process took 0.95 of its time without the 70
 such entries, both versions compiled at once, three times), and a call
 from Python is refused (:class:`_NoEntry`).
 
+Where a kernel's machine code is made.  Numba optimises a kernel's module
+and emits its machine code as the kernel is compiled, then links that module
+into each caller and optimises and emits it again there: the code of a
+kernel deep in the compiled loop went through LLVM once per level above it.
+The kernels that only kernels call (``python=False``) and those that kernels
+call and Python calls too (``python="apart"``: the reference loop's and the
+tests' calls, see :class:`_Apart`) are compiled into a
+:class:`_LinkedLibrary`: IR that the callers link, optimised and emitted once
+in the kernel called from Python at the top (the compiled loop).  A first
+compilation in one process took 0.76-0.77 of the time it took with Numba's
+libraries (both versions compiled at once, twice: 57 s against 75 s, 69 s
+against 89 s), and the runs' times and values are the same.
+
 A cached kernel with declared signatures is compiled (or loaded from the
 cache) for them when it is first needed, not at import: a process loads
 only the kernels it calls from Python (a run loads four: the compiled loop,
@@ -49,9 +62,13 @@ processes share the work instead of doing it twice.
 import gc
 from typing import Any
 
+from llvmlite import binding as ll
 from numba import njit as _njit
-from numba.core import event, typeinfer
-from numba.core.compiler_lock import global_compiler_lock
+from numba.core import cgutils, event, typeinfer
+from numba.core.caching import CompileResultCacheImpl, FunctionCache
+from numba.core.codegen import JITCodeLibrary
+from numba.core.compiler import Compiler
+from numba.core.compiler_lock import global_compiler_lock, require_global_compiler_lock
 from numba.core.registry import CPUDispatcher
 
 from . import _cache
@@ -179,40 +196,166 @@ class _InternalDeferred(_NoEntry, _Deferred):
     pass
 
 
+#: the name prefix of Numba's environment globals (one per compiled function)
+_ENV_PREFIX = "_ZN08NumbaEnv"
+
+
+class _LinkedLibrary(JITCodeLibrary):
+    """The code of a kernel that kernels run (``python=False`` or ``"apart"``): LLVM IR that its
+    callers link, with no machine code of its own.
+
+    Numba optimises each kernel's module and emits its machine code as the kernel
+    is compiled, then links that module into each caller and optimises and emits
+    it again there: the code of a kernel deep in the loop went through LLVM once
+    per level above it.  This library links its callees' modules and runs the
+    cheap module passes over them (the inlining that the callers' optimisation
+    builds on: without them the runs took 1.7 times as long), and nothing more;
+    the kernel called from Python at the top (the compiled loop) optimises and
+    emits the whole once.  Its only machine code holds the environment pointers
+    that Numba sets as it compiles or loads a kernel.
+    """
+
+    def finalize(self) -> None:
+        require_global_compiler_lock()
+        self._raise_if_finalized()
+        for library in dict.fromkeys(self._linking_libraries):
+            self._reload_init.update(library._reload_init)
+            self._final_module.link_in(library._get_module_for_linking(), preserve=True)
+        cg = self._codegen
+        mpm, mpb = cg._module_pass_manager(
+            loop_vectorize=cg._loopvect, slp_vectorize=False, opt=cg._opt_level, cost="cheap"
+        )  # fmt: skip
+        mpm.run(self._final_module, mpb)
+        self._final_module.verify()
+        self._finalize_dynamic_globals()
+        self._verify_declare_only_symbols()
+        cg._add_module(self._environments())
+        cg._engine.finalize_object()
+        self._finalized = True
+
+    def _environments(self) -> Any:
+        """A module of the environment globals of this library's functions alone."""
+        module = self._codegen._create_empty_module(self.name + ".environments")
+        for gv in self._final_module.global_variables:
+            if gv.name.startswith(_ENV_PREFIX) and not gv.is_declaration:
+                env = cgutils.add_global_variable(module, cgutils.voidptr_t, gv.name)
+                env.linkage = "common"
+                env.initializer = cgutils.get_null_value(cgutils.voidptr_t)
+        return ll.parse_assembly(str(module))
+
+    def get_pointer_to_function(self, name: str) -> int:
+        self._ensure_finalized()
+        return 0  # (no machine code here: the kernel has no entry of its own)
+
+    def serialize_using_object_code(self) -> Any:
+        # as Numba's, with the environments' object code for the kernel's
+        self._ensure_finalized()
+        obj = self._codegen._tm.emit_object(self._environments())
+        return (self.name, "object", (obj, self._get_module_for_linking().as_bitcode()))
+
+
+class _LinkedCompiler(Compiler):
+    """Numba's compiler, with a :class:`_LinkedLibrary` for the kernel's code."""
+
+    def compile_extra(self, func: Any) -> Any:
+        if self.state.library is None:
+            library = _LinkedLibrary(self.state.targetctx.codegen(), func.__qualname__)
+            library.enable_object_caching()  # (as Numba's lowering does: the library is cached)
+            self.state.library = library
+        return super().compile_extra(func)
+
+
+class _EntryCacheImpl(CompileResultCacheImpl):
+    def get_filename_base(self, fullname: str, abiflags: str) -> str:
+        return super().get_filename_base(fullname + ".entry", abiflags)
+
+
+class _EntryCache(FunctionCache):
+    """The on-disk cache of an ``"apart"`` kernel's Python entries: files of their own
+    (``<module>.<name>.entry-<line>...``), beside the kernel's."""
+
+    _impl_class = _EntryCacheImpl
+
+
+class _Apart(CPUDispatcher):
+    """A kernel that kernels call, and Python too (the reference loop, the tests):
+    ``njit(..., python="apart")``.
+
+    Its compiled versions are the kernels' (:class:`_LinkedLibrary`, no entry).
+    A call from Python goes to a second kernel of the same function, with
+    Numba's Python entry and a cache of its own, compiled (or loaded) on the
+    first such call for the call's types: its entries are then this kernel's
+    too, and later calls of those types go straight to them.
+    """
+
+    _entry: Any  # the kernel of the Python entries, made on the first call from Python
+    _entries: set[Any]  # the signatures of its entries that this kernel offers too
+    _make_entry: Any
+
+    def add_overload(self, cres: Any) -> None:
+        self.overloads[tuple(cres.signature.args)] = cres  # (no entry to offer a call from Python)
+
+    def _compile_for_args(self, *args: Any, **kws: Any) -> Any:
+        # (Numba's dispatcher calls this for a call no entry matches, and calls what it returns)
+        if self._entry is None:
+            self._entry = self._make_entry()
+        entry = self._entry._compile_for_args(*args, **kws)
+        for sig, cres in self._entry.overloads.items():
+            if sig not in self._entries:
+                self._insert([a._code for a in sig], cres.entry_point, cres.objectmode)  # type: ignore[attr-defined]
+                self._entries.add(sig)
+        return entry
+
+
 def njit(*args: Any, **kwargs: Any) -> Any:
     """``numba.njit(*args, **kwargs)``; ``python=False``: a kernel that only other kernels call,
-    compiled without a Python entry (see :class:`_NoEntry`)."""
+    compiled without a Python entry (see :class:`_NoEntry`); ``python="apart"``: a kernel that
+    kernels call, and Python too, with its Python entries compiled apart (see :class:`_Apart`)."""
     kwargs.setdefault("no_cfunc_wrapper", True)
     kwargs.setdefault("forceinline", False)  # (set, so that no callee inherits it: see above)
     python = kwargs.pop("python", True)
-    if not python:
+    if python not in (True, False, "apart"):
+        raise ValueError(f"njit(python={python!r}): python must be True, False or 'apart'")
+    entry_kwargs = dict(kwargs)
+    if python == "apart" and args:
+        raise ValueError("njit(python='apart') takes no signatures (its Python entries are compiled for the calls' types)")
+    if python is not True:
         if not kwargs.get("cache"):
-            raise ValueError("njit(python=False) needs cache=True (a kernel compiled lazily, without an entry)")
+            raise ValueError(f"njit(python={python!r}) needs cache=True (a kernel compiled lazily, without an entry)")
         kwargs["no_cpython_wrapper"] = True
+        kwargs["pipeline_class"] = _LinkedCompiler
     folder = _cache.claims_folder
     func = args[0] if args and callable(args[0]) else None
     sigs = None if func is not None or not args else args[0]
-    if python and (not kwargs.get("cache") or (folder is None and sigs is None)):
+    if python is True and (not kwargs.get("cache") or (folder is None and sigs is None)):
         return _njit(*args, **kwargs)
 
-    def make(f: Any) -> Any:
+    def make(f: Any, python: Any = python, kwargs: dict[str, Any] = kwargs, suffix: str = "") -> Any:
         # made lazy, then compiled for the signatures given, as Numba makes an eager kernel,
         # so that the claims are in place before its first compilation
         disp = _njit(**kwargs)(f)
         if not isinstance(disp, CPUDispatcher):
             return disp  # NUMBA_DISABLE_JIT: the Python function itself
+        if suffix:
+            disp._cache = _EntryCache(f)  # type: ignore[attr-defined]
         if folder is not None:
             from ._claims import claim_misses
 
-            claim_misses(disp, folder)
-        if sigs is not None:
+            claim_misses(disp, folder, suffix)
+        if python == "apart":
+            disp.__class__ = _Apart
+            disp._entry = None  # type: ignore[attr-defined]
+            disp._entries = set()  # type: ignore[attr-defined]
+            disp._make_entry = lambda: make(f, True, entry_kwargs, ".entry")  # type: ignore[attr-defined]
+        elif sigs is not None:
             # compiled for its signatures when first needed, not here: most are only ever
             # called by other kernels, and on a first compilation the two processes would
             # both meet every such kernel at import, in the same order, one waiting on the other
             disp.__class__ = _Deferred if python else _InternalDeferred
-            disp._declared = sigs if isinstance(sigs, list) else [sigs]  # type: ignore[attr-defined]
         elif not python:
             disp.__class__ = _Internal
+        if sigs is not None:
+            disp._declared = sigs if isinstance(sigs, list) else [sigs]  # type: ignore[attr-defined]
         return disp
 
     return make(func) if func is not None else make

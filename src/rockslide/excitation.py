@@ -46,7 +46,7 @@ class Packed(NamedTuple):
     breaks: np.ndarray
 
 
-@njit(cache=True, _nrt=False, forceinline=True)
+@njit(cache=True, _nrt=False, forceinline=True, python="apart")
 def exc_eval(t, kind, par, tab):
     """Base acceleration ``(a_X, a_Y)`` at time ``t`` from a packed excitation."""
     if kind == SINE:
@@ -83,7 +83,7 @@ def exc_eval(t, kind, par, tab):
     return (1.0 - w) * tab[1, lo] + w * tab[1, hi], (1.0 - w) * tab[2, lo] + w * tab[2, hi]
 
 
-@njit(cache=True, _nrt=False, forceinline=True)
+@njit(cache=True, _nrt=False, forceinline=True, python="apart")
 def pulse_eval(t, par):
     """Horizontal acceleration of a packed pulse ``[shape, A, w, phi, t_end, t0]`` at ``t``."""
     shape = int(par[0])

@@ -88,7 +88,7 @@ def body_tangent(site, s):
     return -sn, c, -c, -sn, sn, -c
 
 
-@njit(cache=True, _nrt=False, forceinline=True)
+@njit(cache=True, _nrt=False, forceinline=True, python="apart")
 def base_normal(site, s):
     """Outward unit normal of the base profile (base frame) and its derivatives."""
     if int(site[BASE - 1]) == LINE:
@@ -134,7 +134,7 @@ def body_eval(site, s):
     return site[BODY] + r * c, site[BODY + 1] + r * sn, -r * sn, r * c, -r * c, -r * sn, -sn, c, -c, -sn, sn, -c
 
 
-@njit(cache=True, _nrt=False, forceinline=True)
+@njit(cache=True, _nrt=False, forceinline=True, python="apart")
 def n_params(site):
     """Number of contact parameters of a site: 1 (body POINT) or 2."""
     return 1 if int(site[0]) == POINT else 2
@@ -229,7 +229,7 @@ def material_velocity(site, X, Y, theta, s1, Xd, Yd, thetad):
     return Xd - thetad * ay, Yd + thetad * ax
 
 
-@njit(cache=True, _nrt=False, forceinline=True)
+@njit(cache=True, _nrt=False, forceinline=True, python="apart")
 def nearest_feature(S, k, X, Y, theta):
     """Feature of site k nearest the base, with its ``closest_contact``.
 

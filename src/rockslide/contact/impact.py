@@ -378,7 +378,7 @@ def parse_impact(value) -> ImpactLaw:
     raise ParameterError("impact", value, IMPACT_SPECS)
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, python="apart")
 def frame_data(S, X, Y, theta, feat, out):
     """Per site k into ``out[k]``: contact point relative to G, base normal and gap.
 

@@ -83,7 +83,7 @@ def _dot3(a, b):
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, python="apart")
 def kinetic(v, Md):
     """``v^T M v / 2`` for the diagonal ``M = diag(Md)``."""
     return 0.5 * (Md[0] * v[0] * v[0] + Md[1] * v[1] * v[1] + Md[2] * v[2] * v[2])
@@ -192,7 +192,7 @@ def least_norm_stop(qd, Md, fr, j, P, iw):
         P[i] = D[i, 0] * z[0] + D[i, 1] * z[1] + D[i, 2] * z[2]
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, python="apart")
 def sticking_impact(qd, rx, ry, Md, v, iw):
     """Plastic sticking impact at the contact point ``r`` (rel. G): ``M dv = Jc^T P``, ``Jc v = 0``."""
     mi0 = 1.0 / Md[0]
@@ -403,7 +403,7 @@ def newton_law(E, qd, Md, fr, j, mu, mu0, out, iw):
     _newton_two_sites(E, qd, Md, fr, j, mu, mu0, out, iw)
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, python="apart")
 def apply_law(code, par, qd, Md, fr, j, pivot, mu, mu0, out, iw):
     """The law ``code`` with parameters ``par`` at site j (``pivot``: the site rocked on before, or -1);
     ``iw``: work arrays (:func:`new_impact_work`)."""

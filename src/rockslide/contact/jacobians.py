@@ -33,7 +33,7 @@ from ..dynamics.state import NQ, NY
 from .geometry import POINT, base_eval, body_eval, has_tangency, n_params, turn
 
 
-@njit(cache=True, _nrt=False, forceinline=True)
+@njit(cache=True, _nrt=False, forceinline=True, python="apart")
 def n_rows(site):
     """Number of constraint rows: 2 position rows, plus tangency if smooth."""
     return 3 if has_tangency(site) else 2

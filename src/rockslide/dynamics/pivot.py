@@ -54,7 +54,7 @@ PIVOT_NONE, POINT_ON_LINE, LINE_ON_ARC = 0, 1, 2
 AN_WIDTH = 18
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, python="apart")
 def pivot_kind(cs, feat, S):
     """The pair a body rocking on one sticking site rocks on (``POINT_ON_LINE``, ``LINE_ON_ARC``), else ``PIVOT_NONE``."""
     mode, k = mode_of(cs)
@@ -70,7 +70,7 @@ def pivot_kind(cs, feat, S):
     return PIVOT_NONE
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, python="apart")
 def anchor(kind, k, site, y, P, anc):
     """Fill ``anc`` for rocking on site ``k`` (profiles ``site``, pair ``kind``) from the state ``y`` on its constraints."""
     anc[AN_KIND] = kind
@@ -158,7 +158,7 @@ def made_from(anc, y, tmp):
     return True
 
 
-@njit(cache=True, _nrt=False, forceinline=True)
+@njit(cache=True, _nrt=False, forceinline=True, python="apart")
 def pivot_forces(anc, th, om, aX, aY):
     """``(theta'', W', lam_n, lam_t, lever)`` at the tilt ``th`` and its rate ``om``: :func:`tilt_rates`,
     the contact force along the base normal ``n`` and the common tangent ``t`` (``n`` turned by -90
@@ -185,7 +185,7 @@ def pivot_forces(anc, th, om, aX, aY):
     return thdd, _power(anc, Awx, Awy, om, aX, aY), fx * nx + fy * ny, fx * ny - fy * nx, Awx
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, python="apart")
 def pivot_state(anc, th, om, y):
     """Set the positions, rates and contact parameters of ``y`` to those of the tilt ``th`` and its rate ``om``
     (the running integrals and the other site's parameters are left as they are)."""
@@ -213,7 +213,7 @@ def pivot_state(anc, th, om, y):
         y[NQ + i0 + 1] = om
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, python="apart")
 def coordinate_errors(anc, th, om, e_th, e_om, e3_th, e3_om, em, em3):
     """The errors of the positions and rates (into ``em`` and ``em3``, ``2 NQ`` each) that the two
     estimates ``(e_th, e_om)``, ``(e3_th, e3_om)`` of the tilt's and its rate's error make at

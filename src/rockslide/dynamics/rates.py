@@ -113,7 +113,7 @@ def _slip_velocities(cs, feat, y, S):
     return vt0, vt1
 
 
-@njit(cache=True, _nrt=False, forceinline=True)
+@njit(cache=True, _nrt=False, forceinline=True, python="apart")
 def accelerations(cs, sig, feat, y, aX, aY, P, S, ydot, lam, wk):
     """Fill ``ydot`` for the site states ``cs``; ``lam[k] = (lam_n, lam_t)``.
 

@@ -274,7 +274,7 @@ def keep_lever(wk, k, x):
 
 # a call, not inlined: the rocking states take pivot_rates, and inlining this too into the
 # rates would cost a first compilation some 3 s for no measurable speed
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, python="apart")
 def solve_rates(cs, sig, feat, y, aX, aY, P, S, ydot, lam, wk):
     """``q''``, ``s''`` and the contact forces of a state with closed sites (not seated).
 

@@ -52,13 +52,13 @@ MODE_NAMES = ("seated", "rocking-stick", "rocking-slip", "free-flight", "sliding
 NP = 13
 
 
-@njit(cache=True, _nrt=False, forceinline=True)
+@njit(cache=True, _nrt=False, forceinline=True, python="apart")
 def s_index(k):
     """Index of ``s1`` of site k in ``y`` (``s2`` follows)."""
     return 3 + 2 * k
 
 
-@njit(cache=True, _nrt=False, forceinline=True)
+@njit(cache=True, _nrt=False, forceinline=True, python="apart")
 def mode_of(cs):
     """State of the body from the site states ``cs``; the pivot (-1 if none)."""
     a = cs[0]
@@ -71,7 +71,7 @@ def mode_of(cs):
     return (ROCK_STICK if cs[k] == STICK else ROCK_SLIP), k
 
 
-@njit(cache=True, _nrt=False, forceinline=True)
+@njit(cache=True, _nrt=False, forceinline=True, python="apart")
 def holds_pull(P, cs, feat, k):
     """Whether closed site k may pull: the bilateral pivot of a rocking body, on its face.
 

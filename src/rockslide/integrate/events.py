@@ -87,7 +87,7 @@ GAP_ARM = 1e-9
 GAP_TOL = 1e-12
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, python="apart")
 def crossed(g0, g1):
     """Sign test: an upward crossing from a strictly negative ``g0``."""
     return g0 < 0.0 and g1 >= 0.0
@@ -166,7 +166,7 @@ def brent_start(ta, tb, ga, gb):
     return st
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, python="apart")
 def brent_propose(st, xtol):
     """One Brent step: ``(True, b)`` when converged, else ``(False, t)`` with the next point.
 
@@ -219,7 +219,7 @@ def brent_propose(st, xtol):
     return False, b
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, python="apart")
 def brent_result(st):
     """The located time: the last point, or the bracket's other end, whichever has ``g >= 0``."""
     return st[BS_B] if st[BS_FB] >= 0.0 else st[BS_C]
@@ -242,7 +242,7 @@ def bracketed_root(g, args, ta, tb, ga, gb, xtol):
     return brent_result(st)
 
 
-@njit(cache=True)
+@njit(cache=True, python="apart")
 def first_event(roots, mask):
     """Index of the earliest root among the events in ``mask`` (-1 if none)."""
     best = -1
@@ -365,7 +365,7 @@ def open_site_event(S, k, y, touch_arm):
     return -gap, (-vn if gap <= GAP_ARM else -gap)
 
 
-@njit(cache=True, _nrt=False, forceinline=True)
+@njit(cache=True, _nrt=False, forceinline=True, python="apart")
 def event_values(cs, sig, feat, y, aX, aY, P, S, enabled, touch_arm, g, ydot, lam, wk):
     """Fill ``g`` (NEV) for the state ``y``; ``ydot`` and ``lam`` get its rates and forces.
 

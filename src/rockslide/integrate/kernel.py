@@ -475,7 +475,7 @@ def _add_stage(out, K, i, h, w):
             out[m] += hw * K[i, m]
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, python="apart")
 def dense_eval(y0, K, Pd, h, theta, out):
     """Dense output ``y(t0 + theta h) = y0 + h sum_i K_i sum_j Pd_ij theta^(j+1)``.
 
@@ -498,7 +498,7 @@ def dense_weights(Pd, theta, w):
         w[i] = _dense_weight(Pd, i, p)
 
 
-@njit(cache=True, _nrt=False, forceinline=True)
+@njit(cache=True, _nrt=False, forceinline=True, python="apart")
 def dense_at(y0, K, w, h, out):
     """:func:`dense_eval` of the positions and rates with the weights ``w`` of its ``theta`` made
     beforehand (:func:`dense_weights`): the same sums.  The running integrals keep ``y0``'s
@@ -513,7 +513,7 @@ def dense_at(y0, K, w, h, out):
                 out[m] += hw * K[i, m]
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, python="apart")
 def dense_tilt(y0, K, Pd, h, theta):
     """The tilt and its rate ``(theta, theta')`` of :func:`dense_eval` alone (the same sums,
     for the running maxima, which read nothing else)."""
@@ -566,7 +566,7 @@ def _event_value(k, t, br, con, P, S, frc, wk, y, g, yd, lam):
     return g[k]
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, python="apart")
 def locate_first(br, con, P, S, frc, xtol, stats, sc, y_e):
     """The first event of a bracketed step and the state there (into ``y_e``): ``(k, t_e)``.
 
@@ -629,7 +629,7 @@ def tilt_peak(t0, h, y0, K, Pd, ta, tb, wa, wb, bst):
     return abs(dense_tilt(y0, K, Pd, h, (tp - t0) / h)[0]), tp
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, python="apart")
 def track_tilt(t0, h, y0, K, Pd, ta, tb, wa, wb, bst, stats):
     """Add the tilt at a turning point between ``ta`` and ``tb`` (:func:`tilt_peak`) to the running maximum."""
     peak, tp = tilt_peak(t0, h, y0, K, Pd, ta, tb, wa, wb, bst)
@@ -677,7 +677,7 @@ def _track(stats, slot, value, t):
         stats[slot + 1] = t
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, python="apart")
 def record_row(buf, pos, t, y, cs, sig, feat):
     """Append the row ``[t, y, cs, sig, feat]`` to the recorder's buffer."""
     n = int(pos[REC_N])
@@ -692,7 +692,7 @@ def record_row(buf, pos, t, y, cs, sig, feat):
     pos[REC_LAST] = t
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, python="apart")
 def record_until(rec, br, t_e, cs, sig, feat, y):
     """The save times before the event at ``t_e`` in the bracketed step, on its dense output (``y``: scratch)."""
     if rec.save_dt <= 0.0:
@@ -819,7 +819,7 @@ def _pivot_dense(y, K, w, h, anc, out):
     pivot_state(anc, th, om, out)
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, python="apart")
 def restart_step(h_first, h_event, cs_before, cs_after, y_event, y):
     """The step to give :func:`advance` after a switch at an event in a step the control proposed as ``h_event``.
 
@@ -879,7 +879,7 @@ def _sample(j, ts, ys, cs, sig, feat, P, S, frc, con, sc):
         sc.G[j, k] = g[k]
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, python="apart")
 def advance(y, t, t_end, h, con, P, S, frc, tab, ctl, rec, br, sc):
     """Step the contact state ``con`` from ``(t, y)`` towards ``t_end``.
 

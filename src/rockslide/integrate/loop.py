@@ -231,7 +231,7 @@ def _ended(code, lg):
     return code
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, python="apart")
 def _save(rec, t, y, con):
     if rec.save_dt >= 0.0:
         kn.record_row(rec.buf, rec.pos, t, y, con.cs, con.sig, con.feat)

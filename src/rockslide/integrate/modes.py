@@ -91,7 +91,7 @@ CHOSEN, BELOW_BASE, NONE_CONSISTENT = 0, 1, 2
 FD_TAU = 1e-6
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, python="apart")
 def approaching_site(S, y, closing):
     """The touching site approaching the base fastest (an impact is due), or -1.
 
@@ -221,7 +221,7 @@ def new_choose_work():
     )  # fmt: skip
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, python="apart")
 def choose_state(y, t, old_cs, old_feat, P, S, kind, par, tab, slide, acc_tol, cs, sig, feat, cw):
     """A consistent contact state for ``(t, y)`` into ``cs, sig, feat``; ``y`` is projected onto it.
 
@@ -361,7 +361,7 @@ def _remove_normal(S, Md, y, k0, k1, fr, feat_any, Gm):
     mass_weighted_removal(Gm, n, v0, v1, 1.0 / Md[0], 1.0 / Md[2], y, NQ)
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, python="apart")
 def rest_on_both(S, Md, y, keep_slide, cw):
     """Put the body on both sites (in place): velocities to zero, or with
     ``keep_slide`` to the part that keeps both gaps closed (the sliding
@@ -378,7 +378,7 @@ def rest_on_both(S, Md, y, keep_slide, cw):
     return T0 - kinetic(y[NQ : NQ + 3], Md)
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, python="apart")
 def stop_normal(S, Md, y, k, cw):
     """Remove the normal velocity of site k (mass-weighted, in place); returns the energy removed.
     ``cw``: work arrays (:func:`new_choose_work`)."""
