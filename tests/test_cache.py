@@ -31,8 +31,8 @@ def _fake_popen(started):
     return popen
 
 
-def test_compile_helper_runs_the_reference_loop_and_ends():
-    # (the kernels are cached by now: the helper loads them and its reference run ends at once)
+def test_compile_helper_runs_and_ends():
+    # (the kernels are cached by now: the helper loads them and ends at once)
     proc = subprocess.run([sys.executable, "-m", "rockslide._compile_helper"], capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout == "" and proc.stderr == ""
@@ -107,11 +107,13 @@ def test_the_helper_compiles_the_stepping_kernels_for_the_types_the_reference_lo
         "print(len(kn.advance.signatures), len(kn.locate_first.signatures))\n"
         "r = rs.simulate(rs.preset('nozaki2009', slide=True), rs.Sine(11.0, 1.2), 3.0, engine='python')\n"
         "print(len(kn.advance.signatures), len(kn.locate_first.signatures), len(r.events) > 5)\n"
+        "print(kn.advance._entry.signatures == kn.advance.signatures, kn.locate_first._entry.signatures == kn.locate_first.signatures)\n"
     )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr
-    # compiled (or loaded) once each, and the run's calls found them: no second signature
-    assert proc.stdout.split() == ["1", "1", "1", "1", "True"]
+    # compiled (or loaded) once each for the kernels that call them; the run's calls from
+    # Python went to their entries (python="apart"), of the same types: no second signature
+    assert proc.stdout.split() == ["1", "1", "1", "1", "True", "True", "True"]
 
 
 def test_importing_the_package_loads_no_kernel_and_a_run_loads_few():

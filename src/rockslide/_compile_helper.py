@@ -5,13 +5,16 @@ rockslide._compile_helper``) when it has cleared the on-disk cache.  Numba
 compiles a kernel's callees before the kernel, so the compiled hybrid loop
 waits on its longest chain of callees: the rates, the stepping kernel
 ``advance`` and the event kernels (``locate_first`` and the event values).
-This process compiles that chain first (``advance``, then ``locate_first``
+This process compiles that chain (``advance``, then ``locate_first``
 unless the package's process has it, for the types of the reference
-loop's calls, which the compiled loop's calls share), then runs one short
-reference run (``engine="python"``) and reads its summary and events text
-(their kernels, and a sweep row's), while the package's process compiles
-the impact laws and the switches, then, while it waits on ``advance``,
-``locate_first`` (:func:`share_the_chain`).
+loop's calls, which the compiled loop's calls share), while the package's
+process compiles the impact laws, the switches and the events text, then,
+while it waits on ``advance``, ``locate_first`` (:func:`share_the_chain`);
+the compiled loop's own work (its lowering, and LLVM over the code of
+every kernel below it) comes last, in the package's process.  The kernels
+of the chain are those the compiled loop links (``python="apart"``, see
+:mod:`rockslide._jit`): a reference run here would compile their Python
+entries, which the package's run does not use.
 Each kernel is compiled by one of the two (:mod:`rockslide._claims`), and
 loaded by the other from Numba's on-disk cache.  Nothing here is needed
 for correctness: a run that finds a kernel not yet cached compiles it
@@ -66,20 +69,11 @@ ADVANCE = "rockslide.integrate.kernel.advance"
 
 
 def main() -> None:
-    from . import Sine, preset, simulate
+    from . import Sine, preset
     from ._cache import helper_done
-    from .integrate.eventlog import EventLog
 
     try:
-        model, exc = preset("nozaki2009"), Sine(11.0, 1.2)
-        compile_longest_chain(model, exc)
-        res = simulate(model, exc, 1.0, engine="python")
-        # the kernels of a result's summary and events text, off the longest chain: the
-        # package's process loads them when it first reads a summary (a sweep's row reads
-        # them in one call, which the compiled loop makes as a sweep's run ends)
-        res.summary()
-        res.events_json()
-        EventLog.of(res.events, text=True)
+        compile_longest_chain(preset("nozaki2009"), Sine(11.0, 1.2))
     finally:
         helper_done()
 
