@@ -114,6 +114,8 @@ def test_a_kernel_without_a_python_entry_serves_kernels_and_refuses_a_call_from_
 
 
 def test_an_apart_kernel_serves_kernels_linked_only_and_python_from_entries_of_its_own(numba_cache, monkeypatch):
+    import pickle
+
     from rockslide import _cache, _jit
 
     monkeypatch.setattr(_cache, "claims_folder", numba_cache)  # (claimed as on a first compilation)
@@ -143,6 +145,14 @@ def test_an_apart_kernel_serves_kernels_linked_only_and_python_from_entries_of_i
     assert again(5.0) == 125.0
     assert sum(again.stats.cache_hits.values()) == 1 and not again.stats.cache_misses
     assert sum(again._entry.stats.cache_hits.values()) == 1 and not again._entry.stats.cache_misses
+    # pickled, rebuilt in another process: called from Python there as here
+    pickled = numba_cache.parent / "apart.pickle"
+    pickled.write_bytes(pickle.dumps(_jit.njit(cache=True, python="apart")(cube)))
+    code = "import pickle, sys, rockslide._jit; k = pickle.loads(open(sys.argv[1], 'rb').read()); print(repr(k(3.0)), k(2))"
+    env = dict(os.environ, ROCKSLIDE_COMPILE_HELPER="0", NUMBA_CACHE_DIR=str(numba_cache.parent / "other"))
+    out = subprocess.run([sys.executable, "-c", code, str(pickled)], env=env, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ["27.0", "8"]
     with pytest.raises(ValueError, match="takes no signatures"):
         _jit.njit("f8(f8)", cache=True, python="apart")(cube)
     with pytest.raises(ValueError, match="python must be True, False or 'apart'"):

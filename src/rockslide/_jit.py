@@ -288,22 +288,36 @@ class _Apart(CPUDispatcher):
     too, and later calls of those types go straight to them.
     """
 
-    _entry: Any  # the kernel of the Python entries, made on the first call from Python
-    _entries: set[Any]  # the signatures of its entries that this kernel offers too
-    _make_entry: Any
+    #: the kernel of the Python entries, made on the first call from Python
+    _entry: Any = None
 
     def add_overload(self, cres: Any) -> None:
         self.overloads[tuple(cres.signature.args)] = cres  # (no entry to offer a call from Python)
 
     def _compile_for_args(self, *args: Any, **kws: Any) -> Any:
         # (Numba's dispatcher calls this for a call no entry matches, and calls what it returns)
-        if self._entry is None:
-            self._entry = self._make_entry()
-        entry = self._entry._compile_for_args(*args, **kws)
-        for sig, cres in self._entry.overloads.items():
-            if sig not in self._entries:
-                self._insert([a._code for a in sig], cres.entry_point, cres.objectmode)  # type: ignore[attr-defined]
-                self._entries.add(sig)
+        with global_compiler_lock:
+            if self._entry is None:
+                self._entry = self._entry_kernel()
+            entry = self._entry._compile_for_args(*args, **kws)
+            offered = self.__dict__.setdefault("_offered", set())
+            for sig, cres in self._entry.overloads.items():
+                if sig not in offered:
+                    self._insert([a._code for a in sig], cres.entry_point, cres.objectmode)  # type: ignore[attr-defined]
+                    offered.add(sig)
+        return entry
+
+    def _entry_kernel(self) -> Any:
+        """The kernel of the same function and options, with Numba's Python entry and a cache of its own
+        (made from the kernel itself: an unpickled kernel makes it as the original does)."""
+        options = {k: v for k, v in self.targetoptions.items() if k not in ("nopython", "no_cpython_wrapper")}
+        entry = _njit(cache=True, **options)(self.py_func)
+        entry._cache = _EntryCache(self.py_func)
+        folder = _cache.claims_folder
+        if folder is not None:
+            from ._claims import claim_misses
+
+            claim_misses(entry, folder, ".entry")
         return entry
 
 
@@ -316,7 +330,6 @@ def njit(*args: Any, **kwargs: Any) -> Any:
     python = kwargs.pop("python", True)
     if python not in (True, False, "apart"):
         raise ValueError(f"njit(python={python!r}): python must be True, False or 'apart'")
-    entry_kwargs = dict(kwargs)
     if python == "apart" and args:
         raise ValueError("njit(python='apart') takes no signatures (its Python entries are compiled for the calls' types)")
     if python is not True:
@@ -330,23 +343,18 @@ def njit(*args: Any, **kwargs: Any) -> Any:
     if python is True and (not kwargs.get("cache") or (folder is None and sigs is None)):
         return _njit(*args, **kwargs)
 
-    def make(f: Any, python: Any = python, kwargs: dict[str, Any] = kwargs, suffix: str = "") -> Any:
+    def make(f: Any) -> Any:
         # made lazy, then compiled for the signatures given, as Numba makes an eager kernel,
         # so that the claims are in place before its first compilation
         disp = _njit(**kwargs)(f)
         if not isinstance(disp, CPUDispatcher):
             return disp  # NUMBA_DISABLE_JIT: the Python function itself
-        if suffix:
-            disp._cache = _EntryCache(f)  # type: ignore[attr-defined]
         if folder is not None:
             from ._claims import claim_misses
 
-            claim_misses(disp, folder, suffix)
+            claim_misses(disp, folder)
         if python == "apart":
             disp.__class__ = _Apart
-            disp._entry = None  # type: ignore[attr-defined]
-            disp._entries = set()  # type: ignore[attr-defined]
-            disp._make_entry = lambda: make(f, True, entry_kwargs, ".entry")  # type: ignore[attr-defined]
         elif sigs is not None:
             # compiled for its signatures when first needed, not here: most are only ever
             # called by other kernels, and on a first compilation the two processes would
