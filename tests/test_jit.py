@@ -155,6 +155,7 @@ def test_an_apart_kernel_serves_kernels_linked_only_and_python_from_entries_of_i
     assert out.stdout.split() == ["27.0", "8"]
     with pytest.raises(ValueError, match="takes no signatures"):
         _jit.njit("f8(f8)", cache=True, python="apart")(cube)
+    assert _jit.njit(cube, cache=True, python="apart")(2.0) == 8.0  # (the function itself is no signature)
     with pytest.raises(ValueError, match="python must be True, False or 'apart'"):
         _jit.njit(cache=True, python="both")(cube)
 

@@ -330,8 +330,6 @@ def njit(*args: Any, **kwargs: Any) -> Any:
     python = kwargs.pop("python", True)
     if python not in (True, False, "apart"):
         raise ValueError(f"njit(python={python!r}): python must be True, False or 'apart'")
-    if python == "apart" and args:
-        raise ValueError("njit(python='apart') takes no signatures (its Python entries are compiled for the calls' types)")
     if python is not True:
         if not kwargs.get("cache"):
             raise ValueError(f"njit(python={python!r}) needs cache=True (a kernel compiled lazily, without an entry)")
@@ -340,6 +338,8 @@ def njit(*args: Any, **kwargs: Any) -> Any:
     folder = _cache.claims_folder
     func = args[0] if args and callable(args[0]) else None
     sigs = None if func is not None or not args else args[0]
+    if python == "apart" and sigs is not None:
+        raise ValueError("njit(python='apart') takes no signatures (its Python entries are compiled for the calls' types)")
     if python is True and (not kwargs.get("cache") or (folder is None and sigs is None)):
         return _njit(*args, **kwargs)
 
