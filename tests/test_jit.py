@@ -130,6 +130,11 @@ def test_an_apart_kernel_serves_kernels_linked_only_and_python_from_entries_of_i
     ((sig, cres),) = kernel.overloads.items()
     assert sig == (numba.float64,) and isinstance(cres.library, _jit._LinkedLibrary)
     assert cres.library.get_pointer_to_function(cres.fndesc.llvm_func_name) == 0
+    # (nor in Numba's engine: its function was never emitted as machine code there)
+    assert not cres.library.codegen._engine.is_symbol_defined(cres.fndesc.llvm_func_name)
+    assert outer.overloads[(numba.float64,)].library.codegen._engine.is_symbol_defined(
+        outer.overloads[(numba.float64,)].fndesc.llvm_func_name
+    )  # (the caller's, which holds its code, is)
     # from Python: an entry of its own for each call's types, offered by the kernel itself after
     assert kernel(3.0) == 27.0 and kernel(2) == 8 and isinstance(kernel(2), int)
     assert sorted(map(str, kernel._entry.signatures)) == ["(float64,)", "(int64,)"]
